@@ -1,0 +1,92 @@
+"""Figures: a trajectory over the world (ellipsoids and mesh footprints) and its controls."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from controllers.ellipsoids import Ellipsoid, hull_points  # noqa: E402
+from controllers.problem import Problem  # noqa: E402
+
+
+def ellipse_outline(
+    ell: Ellipsoid, axes: tuple[int, int] = (0, 1), samples: int = 200
+) -> np.ndarray:
+    """Boundary of the ellipsoid's cross-section through its centre on two axes: (samples, 2)."""
+    i, j = axes
+    shape = ell.shape[np.ix_([i, j], [i, j])]
+    root = np.linalg.cholesky(np.linalg.inv(shape))
+    th = np.linspace(0, 2 * np.pi, samples)
+    return (ell.center[[i, j]][:, None] + root @ np.vstack([np.cos(th), np.sin(th)])).T
+
+
+def _world(ax: plt.Axes, problem: Problem, meshes: list[Path]) -> None:
+    seen: set[int] = set()
+    for b in problem.cost.barriers:
+        if id(b.ellipsoid) in seen:
+            continue
+        seen.add(id(b.ellipsoid))
+        ax.plot(*ellipse_outline(b.ellipsoid).T, color="tab:red", lw=1)
+    for path in meshes:
+        foot = hull_points(path, 2)
+        ax.fill(foot[:, 0], foot[:, 1], color="0.6", alpha=0.8, lw=0)
+
+
+def plot_run(
+    problem: Problem,
+    meshes: list[Path],
+    nominal_x: np.ndarray,
+    nominal_u: np.ndarray,
+    out: Path,
+    driven_x: np.ndarray | None = None,
+    driven_u: np.ndarray | None = None,
+    title: str = "",
+) -> Path:
+    """Path over the world (top view) and each control against time; PNG at `out`."""
+    model = problem.model
+    t = np.arange(problem.N) * model.dt
+    fig = plt.figure(figsize=(11, 5.5), constrained_layout=True)
+    grid = fig.add_gridspec(model.nu, 2, width_ratios=[1.2, 1])
+    ax = fig.add_subplot(grid[:, 0])
+    _world(ax, problem, meshes)
+    pos = problem.point_positions(nominal_x)
+    for name, p in pos.items():
+        ax.plot(p[:, 0], p[:, 1], lw=2 if name == next(iter(pos)) else 1, label=f"nominal {name}")
+    if driven_x is not None:
+        for k, xs in enumerate(driven_x[:20]):
+            p = problem.point_positions(xs)[next(iter(pos))]
+            ax.plot(
+                p[:, 0],
+                p[:, 1],
+                color="k",
+                lw=0.6,
+                alpha=0.4,
+                label="closed loop" if k == 0 else None,
+            )
+    ax.plot(*problem.x0[:2], "go", label="start")
+    ax.plot(*problem.cost.goal[:2], "r*", ms=12, label="goal")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(title or model.name)
+    for i, name in enumerate(model.control_names):
+        cax = fig.add_subplot(grid[i, 1])
+        cax.plot(t, nominal_u[:, i], label="nominal")
+        if driven_u is not None:
+            cax.plot(t, driven_u[..., i].mean(axis=0), "--", label="closed loop (mean)")
+        cax.axhline(problem.u_lower[i], color="0.5", lw=0.8, ls=":")
+        cax.axhline(problem.u_upper[i], color="0.5", lw=0.8, ls=":")
+        cax.set_ylabel(name)
+        if i == 0:
+            cax.legend(fontsize=7)
+    cax.set_xlabel("t [s]")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -1,0 +1,245 @@
+"""Scenario files: TOML in, a validated `Scenario` and the controllers' `Problem` out.
+
+Every error names the file, the field and what was expected; unknown keys are errors, so a
+misspelt weight never silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+import inspect
+import tomllib
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from controllers.costs import Barrier, Cost
+from controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
+from controllers.models import BUILDERS, QUADROTOR_DEFAULTS, build_model
+from controllers.problem import Problem
+
+Vector = list[float]
+Weight = list[float] | list[list[float]]  # a diagonal, or a full matrix
+Positive = Annotated[float, Field(gt=0)]
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; the message names file and field."""
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ModelSection(Strict):
+    name: str
+    dt: Positive
+    params: dict[str, float] = {}
+
+
+class ProblemSection(Strict):
+    N: Annotated[int, Field(ge=2)]
+    x0: Vector
+    goal: Vector
+    goal_tolerance: Positive = 0.2
+    u_lower: Vector
+    u_upper: Vector
+
+
+class CostSection(Strict):
+    W_x: Weight
+    W_u: Weight
+    W_f: Weight
+
+
+class ObstacleSection(Strict):
+    """Either a mesh (its MVEE is the barrier) or an explicit ellipsoid (center, E)."""
+
+    mesh: str | None = None
+    center: Vector | None = None
+    E: list[list[float]] | None = None
+    rho: Positive
+    gamma: Positive = 1.0
+    points: list[str] | None = None  # model points it guards; default all
+    collision_mesh: str | None = None  # solid for collision checks (default: mesh, else E)
+
+    @model_validator(mode="after")
+    def _one_geometry(self) -> ObstacleSection:
+        if (self.mesh is None) == (self.center is None or self.E is None):
+            raise ValueError("give either `mesh` or both `center` and `E`")
+        return self
+
+
+class ReplanSection(Strict):
+    threshold: Positive = 0.1  # cost fraction, see controllers.tpfc
+
+
+class GuessSection(Strict):
+    clearance: Positive = 1.0  # RRT keeps ellipsoid level ≥ this
+    seed: int = 0
+
+
+class ScenarioFile(Strict):
+    name: str
+    description: str = ""
+    model: ModelSection
+    problem: ProblemSection
+    cost: CostSection
+    obstacles: list[ObstacleSection] = []
+    replan: ReplanSection = ReplanSection()
+    guess: GuessSection = GuessSection()
+
+
+def _matrix(value: Weight, n: int, where: str) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 1 and a.shape == (n,):
+        return np.diag(a)
+    if a.shape == (n, n):
+        if not np.allclose(a, a.T):
+            raise ValueError(f"{where}: expected a symmetric matrix")
+        return a
+    raise ValueError(
+        f"{where}: expected {n} diagonal entries or a {n}×{n} matrix, got shape {a.shape}"
+    )
+
+
+class Scenario:
+    """A validated scenario: the parsed file plus everything built from it."""
+
+    def __init__(self, spec: ScenarioFile, path: Path) -> None:
+        self.spec, self.path = spec, path
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @cached_property
+    def problem(self) -> Problem:
+        try:
+            return self._build()
+        except ValueError as err:
+            raise ScenarioError(f"{self.path}: {err}") from err
+
+    def _build(self) -> Problem:
+        s = self.spec
+        builder = BUILDERS.get(s.model.name)
+        if builder is None:
+            raise ValueError(
+                f"model.name: expected one of {sorted(BUILDERS)}, got {s.model.name!r}"
+            )
+        allowed = (
+            set(QUADROTOR_DEFAULTS)
+            if s.model.name == "quadrotor"
+            else set(list(inspect.signature(builder).parameters)[1:])
+        )
+        unknown = set(s.model.params) - allowed
+        if unknown:
+            raise ValueError(
+                f"model.params: unknown {sorted(unknown)}; expected some of {sorted(allowed)}"
+            )
+        model = build_model(s.model.name, s.model.dt, s.model.params)
+        n, m = model.nx, model.nu
+        for field, value, size in (
+            ("problem.x0", s.problem.x0, n), ("problem.goal", s.problem.goal, n),
+            ("problem.u_lower", s.problem.u_lower, m), ("problem.u_upper", s.problem.u_upper, m),
+        ):  # fmt: skip
+            if len(value) != size:
+                raise ValueError(
+                    f"{field}: expected {size} values for model {model.name}, got {len(value)}"
+                )
+        lo, hi = np.array(s.problem.u_lower), np.array(s.problem.u_upper)
+        if np.any(lo >= hi):
+            raise ValueError(f"problem.u_lower: must be below u_upper, got {lo} and {hi}")
+        cost = Cost(
+            goal=np.array(s.problem.goal, dtype=float),
+            W_x=_matrix(s.cost.W_x, n, "cost.W_x"),
+            W_u=_matrix(s.cost.W_u, m, "cost.W_u"),
+            W_f=_matrix(s.cost.W_f, n, "cost.W_f"),
+            barriers=tuple(
+                b for i, o in enumerate(s.obstacles) for b in self._barriers(i, o, model)
+            ),
+        )
+        problem = Problem(model, cost, s.problem.N, np.array(s.problem.x0, dtype=float), lo, hi,
+                          s.problem.goal_tolerance)  # fmt: skip
+        for field, state in (("problem.x0", problem.x0), ("problem.goal", cost.goal)):
+            if problem.collisions(state[None])[0]:
+                raise ValueError(f"{field}: lies inside an obstacle, so the problem is infeasible")
+        return problem
+
+    def _resolve(self, rel: str, field: str) -> Path:
+        path = (self.path.parent / rel).resolve()
+        if not path.is_file():
+            raise ValueError(f"{field}: mesh file {path} does not exist")
+        return path
+
+    def _barriers(self, i: int, o: ObstacleSection, model: Any) -> list[Barrier]:
+        where, dim = f"obstacles[{i}]", model.point_dim
+        body = None
+        if o.mesh is not None:
+            hull = hull_points(self._resolve(o.mesh, f"{where}.mesh"), dim)
+            ell, body = mvee(hull), ConvexBody.of_points(hull)
+        else:
+            center, E = np.array(o.center, dtype=float), np.array(o.E, dtype=float)
+            if center.shape != (dim,) or E.shape != (dim, dim):
+                raise ValueError(f"{where}: expected a {dim}-D center and a {dim}×{dim} E")
+            if np.any(np.linalg.eigvalsh(0.5 * (E + E.T)) <= 0):
+                raise ValueError(f"{where}.E: expected a positive definite matrix")
+            ell = Ellipsoid(center, E)
+        if o.collision_mesh is not None:
+            body = ConvexBody.of_points(
+                hull_points(self._resolve(o.collision_mesh, f"{where}.collision_mesh"), dim)
+            )
+        names = o.points if o.points is not None else list(model.points)
+        bad = set(names) - set(model.points)
+        if bad:
+            raise ValueError(
+                f"{where}.points: unknown {sorted(bad)}; model has {list(model.points)}"
+            )
+        return [Barrier(ell, o.rho, o.gamma, p, body) for p in names]
+
+    def summary_meshes(self) -> list[Path]:
+        """The obstacle meshes of this scenario (for plots and the physics world)."""
+        out = []
+        for o in self.spec.obstacles:
+            rel = o.mesh or o.collision_mesh
+            if rel is not None:
+                out.append((self.path.parent / rel).resolve())
+        return out
+
+
+def bundled_dir() -> Path:
+    return Path(str(resources.files("assets") / "scenarios"))
+
+
+def bundled_names() -> list[str]:
+    return sorted(p.stem for p in bundled_dir().glob("*.toml"))
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Load a bundled scenario by name or any TOML file by path, and validate it fully."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = bundled_dir() / f"{name_or_path}.toml"
+        if not path.is_file():
+            raise ScenarioError(
+                f"unknown scenario {name_or_path!r}; bundled: {', '.join(bundled_names())}"
+            )
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from err
+    try:
+        spec = ScenarioFile.model_validate(raw)
+    except ValidationError as err:
+        lines = [
+            f"{'.'.join(str(p) for p in e['loc']) or '(top)'}: {e['msg']}" for e in err.errors()
+        ]
+        raise ScenarioError(f"{path}: " + "; ".join(lines)) from err
+    scenario = Scenario(spec, path)
+    _ = scenario.problem
+    return scenario

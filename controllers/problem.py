@@ -1,0 +1,87 @@
+"""The deterministic optimal control problem: model, cost, horizon, start and control bounds."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from controllers.costs import Cost
+from controllers.models import Model
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything the planner, the gains and the policies share about one scenario."""
+
+    model: Model
+    cost: Cost
+    N: int
+    x0: np.ndarray
+    u_lower: np.ndarray
+    u_upper: np.ndarray
+    goal_tolerance: float  # metres, on the first model point
+
+    @cached_property
+    def F(self) -> ca.Function:
+        return self.model.F()
+
+    @cached_property
+    def stage(self) -> ca.Function:
+        return self.cost.stage(self.model)
+
+    @cached_property
+    def terminal(self) -> ca.Function:
+        return self.cost.terminal(self.model)
+
+    def clip(self, u: np.ndarray) -> np.ndarray:
+        return np.clip(u, self.u_lower, self.u_upper)
+
+    def step(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Noise-free discrete dynamics for a batch: X (M, n), U (M, m) -> (M, n)."""
+        return np.asarray(self.F(X.T, U.T)).T
+
+    def stage_costs(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Stage cost for a batch of states and controls: (M, n), (M, m) -> (M,)."""
+        return np.asarray(self.stage(X.T, U.T)).ravel()
+
+    def terminal_costs(self, X: np.ndarray) -> np.ndarray:
+        return np.asarray(self.terminal(X.T)).ravel()
+
+    def trajectory_cost(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Total cost of trajectories X (M, T+1, n) under controls U (M, T, m) -> (M,)."""
+        M, T = U.shape[:2]
+        stage = self.stage_costs(X[:, :T].reshape(M * T, -1), U.reshape(M * T, -1))
+        return stage.reshape(M, T).sum(axis=1) + self.terminal_costs(X[:, T])
+
+    def point_positions(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Each barrier point's position for states of shape (..., n) -> (..., d)."""
+        flat = X.reshape(-1, X.shape[-1])
+        return {
+            k: np.asarray(f(flat.T)).T.reshape(*X.shape[:-1], -1)
+            for k, f in self.model.points.items()
+        }
+
+    def collisions(self, X: np.ndarray) -> np.ndarray:
+        """True where a guarded point lies inside an obstacle; X (..., n) -> (...)."""
+        pos = self.point_positions(X)
+        hit = np.zeros(X.shape[:-1], dtype=bool)
+        for b in self.cost.barriers:
+            hit |= b.collides(pos[b.point])
+        return hit
+
+    def within_levels(self, X: np.ndarray, level: float) -> np.ndarray:
+        """True where a guarded point has ellipsoid level below `level` (clearance tests)."""
+        pos = self.point_positions(X)
+        hit = np.zeros(X.shape[:-1], dtype=bool)
+        for b in self.cost.barriers:
+            hit |= b.ellipsoid.level(pos[b.point]) < level
+        return hit
+
+    def goal_distance(self, X: np.ndarray) -> np.ndarray:
+        """Distance of the first model point from the goal's, for states (..., n)."""
+        name = next(iter(self.model.points))
+        goal = self.point_positions(self.cost.goal[None])[name][0]
+        return np.linalg.norm(self.point_positions(X)[name] - goal, axis=-1)
