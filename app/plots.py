@@ -7,11 +7,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from controllers.ellipsoids import Ellipsoid, hull_points  # noqa: E402
-from controllers.problem import Problem  # noqa: E402
+from controllers.ellipsoids import Ellipsoid, hull_points
+from controllers.problem import Problem
 
 
 def ellipse_outline(
@@ -70,6 +70,9 @@ def plot_run(
             )
     ax.plot(*problem.x0[:2], "go", label="start")
     ax.plot(*problem.cost.goal[:2], "r*", ms=12, label="goal")
+    span = np.vstack([p[:, :2] for p in pos.values()] + [problem.cost.goal[None, :2]])
+    ax.set_xlim(span[:, 0].min() - 1.0, span[:, 0].max() + 1.0)
+    ax.set_ylim(span[:, 1].min() - 1.0, span[:, 1].max() + 1.0)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -80,6 +80,7 @@ class ReplanSection(Strict):
 class GuessSection(Strict):
     clearance: Positive = 1.0  # RRT keeps ellipsoid level ≥ this
     seed: int = 0
+    max_nodes: Annotated[int, Field(ge=10)] = 10_000
 
 
 class ScenarioFile(Strict):

@@ -22,12 +22,15 @@ class GuessError(RuntimeError):
 
 
 def initial_guess(
-    problem: Problem, seed: int = 0, clearance: float = 1.0
+    problem: Problem, seed: int = 0, clearance: float = 1.0, max_nodes: int = 10_000
 ) -> tuple[np.ndarray, np.ndarray]:
     """(x (N+1, n), u (N, m)) to start Ipopt from; the RRT keeps ellipsoid levels ≥ clearance."""
-    if problem.model.point_dim == 2:
-        return resample(problem, *kinodynamic_rrt(problem, seed, clearance))
-    return detour_line(problem)
+    if problem.model.point_dim != 2:
+        return detour_line(problem)
+    try:  # driving forward gives the natural homotopy; allow reversing only where it must
+        return resample(problem, *kinodynamic_rrt(problem, seed, clearance, False, max_nodes))
+    except GuessError:
+        return resample(problem, *kinodynamic_rrt(problem, seed, clearance, True, max_nodes))
 
 
 def _clear(problem: Problem, X: np.ndarray, clearance: float) -> np.ndarray:
@@ -42,9 +45,13 @@ def _clear(problem: Problem, X: np.ndarray, clearance: float) -> np.ndarray:
 
 
 def kinodynamic_rrt(
-    problem: Problem, seed: int = 0, clearance: float = 1.0, max_nodes: int = 20_000
+    problem: Problem,
+    seed: int = 0,
+    clearance: float = 1.0,
+    reverse: bool = True,
+    max_nodes: int = 10_000,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Goal-biased RRT whose edges integrate the model under a fan of forward controls."""
+    """Goal-biased RRT whose edges integrate the model under a fan of full-speed controls."""
     rng = np.random.default_rng(seed)
     n, m = problem.model.nx, problem.model.nu
     x0, goal = problem.x0, problem.cost.goal

@@ -1,0 +1,46 @@
+"""The model plant: the paper's discrete model with process noise, many episodes at once.
+
+`x_{t+1} = F(x_t, u_t) + ε √dt ω_t`, ω ~ N(0, I). Each episode's noise comes from its own
+stream, seeded by (seed, episode index): the same seed gives every method the same draws
+(common random numbers), and an episode's draws do not depend on which batch it ran in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from controllers.problem import Problem
+
+
+def episode_noise(seed: int, episode: int, steps: int, dim: int) -> np.ndarray:
+    """Standard normal draws (steps, dim) of one episode."""
+    return np.random.default_rng([seed, episode]).standard_normal((steps, dim))
+
+
+class ModelPlant:
+    """Batched stochastic plant on the planning model."""
+
+    name = "model"
+
+    def __init__(self, problem: Problem, eps: float, seed: int = 0) -> None:
+        if eps < 0 or not np.isfinite(eps):
+            raise ValueError(f"noise level eps must be a finite number ≥ 0, got {eps}")
+        self.problem, self.eps, self.seed = problem, eps, seed
+        self._scale = eps * np.sqrt(problem.model.dt)
+
+    def reset(self, episodes: Sequence[int]) -> np.ndarray:
+        """Start the episodes with these indices; returns their initial states (M, n)."""
+        N, n = self.problem.N, self.problem.model.nx
+        self._noise = np.stack([episode_noise(self.seed, e, N, n) for e in episodes], axis=1)
+        self._t = 0
+        self._X = np.tile(self.problem.x0, (len(episodes), 1))
+        return self._X.copy()
+
+    def step(self, U: np.ndarray) -> np.ndarray:
+        """Apply controls (M, m) for one period; returns the next states (M, n)."""
+        with np.errstate(all="ignore"):
+            self._X = self.problem.step(self._X, U) + self._scale * self._noise[self._t]
+        self._t += 1
+        return self._X.copy()

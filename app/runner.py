@@ -1,0 +1,99 @@
+"""The closed-loop episode runner: any policy on any plant, one batch of episodes.
+
+It knows nothing about which controller it runs. Per episode it records the incurred cost
+(the same stage and terminal cost the planner minimises, on the controls actually applied),
+whether a guarded point entered an obstacle, whether the goal was reached at the end, and
+whether the state stopped being finite (a diverged episode, excluded from cost statistics).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from tqdm import tqdm
+
+from controllers.policy import Policy
+from controllers.problem import Problem
+
+
+class BatchPlant(Protocol):
+    name: str
+
+    def reset(self, episodes: Sequence[int]) -> np.ndarray: ...
+
+    def step(self, U: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class Episodes:
+    """Outcomes of a batch: trajectories x (M, N+1, n), controls u (M, N, m), per-episode arrays."""
+
+    indices: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    cost: np.ndarray
+    collided: np.ndarray
+    reached: np.ndarray
+    diverged: np.ndarray
+    replans: np.ndarray
+    online_s: float  # wall time spent inside policy.act
+
+
+def run_episodes(
+    problem: Problem,
+    policy: Policy,
+    plant: BatchPlant,
+    episodes: Sequence[int],
+    progress: bool = False,
+) -> Episodes:
+    """Run the episodes with these indices in lockstep; `policy.plan` must have run already."""
+    N, M = problem.N, len(episodes)
+    X = np.empty((M, N + 1, problem.model.nx))
+    U = np.empty((M, N, problem.model.nu))
+    X[:, 0] = plant.reset(episodes)
+    policy.start(M)
+    online = 0.0
+    for t in tqdm(range(N), desc=policy.name, disable=not progress, leave=False):
+        start = time.perf_counter()
+        U[:, t] = policy.act(t, X[:, t])
+        online += time.perf_counter() - start
+        X[:, t + 1] = plant.step(U[:, t])
+    diverged = ~np.all(np.isfinite(X), axis=(1, 2))
+    with np.errstate(all="ignore"):
+        cost = problem.trajectory_cost(np.nan_to_num(X), U)
+    cost[diverged] = np.nan
+    return Episodes(
+        indices=np.asarray(episodes),
+        x=X,
+        u=U,
+        cost=cost,
+        collided=problem.collisions(np.nan_to_num(X, nan=np.inf)).any(axis=1) & ~diverged,
+        reached=(problem.goal_distance(X[:, N]) < problem.goal_tolerance) & ~diverged,
+        diverged=diverged,
+        replans=np.asarray(policy.stats().get("replans", np.zeros(M, dtype=int))),
+        online_s=online,
+    )
+
+
+def summarize(method: str, eps: float, batch: Episodes, wall_time_s: float) -> dict[str, object]:
+    """The `mc` JSON summary of DESIGN.md (costs over the episodes that did not diverge)."""
+    finite = batch.cost[~batch.diverged]
+    stat = (lambda f: float(f(finite))) if finite.size else (lambda f: float("nan"))
+    return {
+        "method": method,
+        "eps": eps,
+        "runs": int(batch.cost.size),
+        "cost_mean": stat(np.mean),
+        "cost_median": stat(np.median),
+        "cost_std": stat(np.std),
+        "collision_rate": float(batch.collided.mean()),
+        "goal_rate": float(batch.reached.mean()),
+        "diverged_rate": float(batch.diverged.mean()),
+        "replans_mean": float(batch.replans.mean()),
+        "wall_time_s": wall_time_s,
+        "costs": [None if np.isnan(c) else float(c) for c in batch.cost],
+    }
