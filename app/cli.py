@@ -40,9 +40,7 @@ def _jsonable(obj: object) -> object:
 def cmd_scenarios(args: argparse.Namespace) -> None:
     for name in bundled_names():
         sc = load_scenario(name)
-        print(
-            f"{name:16s} {sc.spec.model.name:10s} N={sc.spec.problem.N:<4d} {sc.spec.description}"
-        )
+        print(f"{name:16s} {sc.spec.model.name:10s} N={sc.spec.problem.N:<4d} {sc.spec.description}")
 
 
 def cmd_plan(args: argparse.Namespace) -> None:
@@ -75,9 +73,7 @@ def cmd_plan(args: argparse.Namespace) -> None:
         },
     )
     if args.plot:
-        plot_run(
-            sc.problem, sc.summary_meshes(), plan.x, plan.u, args.plot, title=f"{sc.name}: nominal"
-        )
+        plot_run(sc.problem, sc.summary_meshes(), plan.x, plan.u, args.plot, title=f"{sc.name}: nominal")
 
 
 def cmd_mc(args: argparse.Namespace) -> None:
@@ -107,9 +103,7 @@ def cmd_mc(args: argparse.Namespace) -> None:
 def cmd_bench(args: argparse.Namespace) -> None:
     from app.bench import bench
 
-    result = bench(
-        load_scenario(args.scenario), args.methods.split(","), args.runs, args.eps, args.seed
-    )
+    result = bench(load_scenario(args.scenario), args.methods.split(","), args.runs, args.eps, args.seed)
     _write_json(args.json, result)
 
 

@@ -14,9 +14,7 @@ from controllers.ellipsoids import Ellipsoid, hull_points
 from controllers.problem import Problem
 
 
-def ellipse_outline(
-    ell: Ellipsoid, axes: tuple[int, int] = (0, 1), samples: int = 200
-) -> np.ndarray:
+def ellipse_outline(ell: Ellipsoid, axes: tuple[int, int] = (0, 1), samples: int = 200) -> np.ndarray:
     """Boundary of the ellipsoid's cross-section through its centre on two axes: (samples, 2)."""
     i, j = axes
     shape = ell.shape[np.ix_([i, j], [i, j])]

@@ -63,15 +63,16 @@ def run_episodes(
         online += time.perf_counter() - start
         X[:, t + 1] = plant.step(U[:, t])
     diverged = ~np.all(np.isfinite(X), axis=(1, 2))
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):  # diverged rows hold NaN/inf; they are masked below
         cost = problem.trajectory_cost(np.nan_to_num(X), U)
+        collided = problem.collisions(np.nan_to_num(X, nan=np.inf)).any(axis=1) & ~diverged
     cost[diverged] = np.nan
     return Episodes(
         indices=np.asarray(episodes),
         x=X,
         u=U,
         cost=cost,
-        collided=problem.collisions(np.nan_to_num(X, nan=np.inf)).any(axis=1) & ~diverged,
+        collided=collided,
         reached=(problem.goal_distance(X[:, N]) < problem.goal_tolerance) & ~diverged,
         diverged=diverged,
         replans=np.asarray(policy.stats().get("replans", np.zeros(M, dtype=int))),

@@ -102,9 +102,7 @@ def _matrix(value: Weight, n: int, where: str) -> np.ndarray:
         if not np.allclose(a, a.T):
             raise ValueError(f"{where}: expected a symmetric matrix")
         return a
-    raise ValueError(
-        f"{where}: expected {n} diagonal entries or a {n}×{n} matrix, got shape {a.shape}"
-    )
+    raise ValueError(f"{where}: expected {n} diagonal entries or a {n}×{n} matrix, got shape {a.shape}")
 
 
 class Scenario:
@@ -128,9 +126,7 @@ class Scenario:
         s = self.spec
         builder = BUILDERS.get(s.model.name)
         if builder is None:
-            raise ValueError(
-                f"model.name: expected one of {sorted(BUILDERS)}, got {s.model.name!r}"
-            )
+            raise ValueError(f"model.name: expected one of {sorted(BUILDERS)}, got {s.model.name!r}")
         allowed = (
             set(QUADROTOR_DEFAULTS)
             if s.model.name == "quadrotor"
@@ -138,9 +134,7 @@ class Scenario:
         )
         unknown = set(s.model.params) - allowed
         if unknown:
-            raise ValueError(
-                f"model.params: unknown {sorted(unknown)}; expected some of {sorted(allowed)}"
-            )
+            raise ValueError(f"model.params: unknown {sorted(unknown)}; expected some of {sorted(allowed)}")
         model = build_model(s.model.name, s.model.dt, s.model.params)
         n, m = model.nx, model.nu
         for field, value, size in (
@@ -148,9 +142,7 @@ class Scenario:
             ("problem.u_lower", s.problem.u_lower, m), ("problem.u_upper", s.problem.u_upper, m),
         ):  # fmt: skip
             if len(value) != size:
-                raise ValueError(
-                    f"{field}: expected {size} values for model {model.name}, got {len(value)}"
-                )
+                raise ValueError(f"{field}: expected {size} values for model {model.name}, got {len(value)}")
         lo, hi = np.array(s.problem.u_lower), np.array(s.problem.u_upper)
         if np.any(lo >= hi):
             raise ValueError(f"problem.u_lower: must be below u_upper, got {lo} and {hi}")
@@ -159,9 +151,7 @@ class Scenario:
             W_x=_matrix(s.cost.W_x, n, "cost.W_x"),
             W_u=_matrix(s.cost.W_u, m, "cost.W_u"),
             W_f=_matrix(s.cost.W_f, n, "cost.W_f"),
-            barriers=tuple(
-                b for i, o in enumerate(s.obstacles) for b in self._barriers(i, o, model)
-            ),
+            barriers=tuple(b for i, o in enumerate(s.obstacles) for b in self._barriers(i, o, model)),
         )
         problem = Problem(model, cost, s.problem.N, np.array(s.problem.x0, dtype=float), lo, hi,
                           s.problem.goal_tolerance)  # fmt: skip
@@ -196,9 +186,7 @@ class Scenario:
         names = o.points if o.points is not None else list(model.points)
         bad = set(names) - set(model.points)
         if bad:
-            raise ValueError(
-                f"{where}.points: unknown {sorted(bad)}; model has {list(model.points)}"
-            )
+            raise ValueError(f"{where}.points: unknown {sorted(bad)}; model has {list(model.points)}")
         return [Barrier(ell, o.rho, o.gamma, p, body) for p in names]
 
     def summary_meshes(self) -> list[Path]:
@@ -225,9 +213,7 @@ def load_scenario(name_or_path: str) -> Scenario:
     if not path.suffix:
         path = bundled_dir() / f"{name_or_path}.toml"
         if not path.is_file():
-            raise ScenarioError(
-                f"unknown scenario {name_or_path!r}; bundled: {', '.join(bundled_names())}"
-            )
+            raise ScenarioError(f"unknown scenario {name_or_path!r}; bundled: {', '.join(bundled_names())}")
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
     try:
@@ -237,9 +223,7 @@ def load_scenario(name_or_path: str) -> Scenario:
     try:
         spec = ScenarioFile.model_validate(raw)
     except ValidationError as err:
-        lines = [
-            f"{'.'.join(str(p) for p in e['loc']) or '(top)'}: {e['msg']}" for e in err.errors()
-        ]
+        lines = [f"{'.'.join(str(p) for p in e['loc']) or '(top)'}: {e['msg']}" for e in err.errors()]
         raise ScenarioError(f"{path}: " + "; ".join(lines)) from err
     scenario = Scenario(spec, path)
     _ = scenario.problem

@@ -66,6 +66,4 @@ class Cost:
         """`x -> (x − x_g)ᵀ W_f (x − x_g) + Σ barriers`."""
         x = ca.SX.sym("x", model.nx)
         e = x - self.goal
-        return ca.Function(
-            "terminal", [x], [ca.mtimes([e.T, self.W_f, e]) + self.barrier_sum(model, x)]
-        )
+        return ca.Function("terminal", [x], [ca.mtimes([e.T, self.W_f, e]) + self.barrier_sum(model, x)])

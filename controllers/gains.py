@@ -76,17 +76,14 @@ class GainComputer:
         a = np.asarray(stacked)
         return a.reshape(rows, N, -1).transpose(1, 0, 2)
 
-    def compute(
-        self, x: np.ndarray, u: np.ndarray, variant: Variant = "paper", t0: int = 0
-    ) -> Gains:
+    def compute(self, x: np.ndarray, u: np.ndarray, variant: Variant = "paper", t0: int = 0) -> Gains:
         """Gains about the nominal (x (N+1, n), u (N, m)) for t = t0..N−1."""
         if variant not in VARIANTS:
             raise ValueError(f"unknown gain variant {variant!r}; expected one of {VARIANTS}")
         pb = self.problem
         N, n, m = self._shape
         A, B, Lx, Lxx, Lux, Luu = (
-            self._blocks(o, r, N)
-            for o, r in zip(self._first(x[:N].T, u.T), (n, n, n, n, m, m), strict=True)
+            self._blocks(o, r, N) for o, r in zip(self._first(x[:N].T, u.T), (n, n, n, n, m, m), strict=True)
         )
         Lx = Lx[:, :, 0]
         gN, PN = (np.asarray(o) for o in self._terminal(x[N]))
@@ -95,8 +92,7 @@ class GainComputer:
         for t in range(N - 1, t0 - 1, -1):
             G[t] = Lx[t] + G[t + 1] @ A[t]
         Fxx, Fux, Fuu = (
-            self._blocks(o, r, N)
-            for o, r in zip(self._second(x[:N].T, u.T, G[1:].T), (n, m, m), strict=True)
+            self._blocks(o, r, N) for o, r in zip(self._second(x[:N].T, u.T, G[1:].T), (n, m, m), strict=True)
         )
         span = pb.u_upper - pb.u_lower
         active = (u <= pb.u_lower + ACTIVE_TOL * span) | (u >= pb.u_upper - ACTIVE_TOL * span)

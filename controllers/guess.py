@@ -38,9 +38,7 @@ def _clear(problem: Problem, X: np.ndarray, clearance: float) -> np.ndarray:
     ok = ~problem.within_levels(X, clearance)
     ok &= np.abs(X[..., 3]) < MAX_STEER
     if problem.model.nx == 6:
-        ok &= (np.abs(X[..., 2] - X[..., 4]) < MAX_HITCH) & (
-            np.abs(X[..., 4] - X[..., 5]) < MAX_HITCH
-        )
+        ok &= (np.abs(X[..., 2] - X[..., 4]) < MAX_HITCH) & (np.abs(X[..., 4] - X[..., 5]) < MAX_HITCH)
     return ok
 
 
@@ -58,9 +56,7 @@ def kinodynamic_rrt(
     lo = np.minimum(x0[:2], goal[:2]) - 1.5
     hi = np.maximum(x0[:2], goal[:2]) + 1.5
     speeds = np.repeat([problem.u_upper[0], problem.u_lower[0]], 7)
-    fan = np.column_stack(
-        [speeds, np.tile(np.linspace(problem.u_lower[1], problem.u_upper[1], 7), 2)]
-    )
+    fan = np.column_stack([speeds, np.tile(np.linspace(problem.u_lower[1], problem.u_upper[1], 7), 2)])
     nodes = np.zeros((max_nodes, n))
     parent = np.full(max_nodes, -1)
     edge_u = np.zeros((max_nodes, m))
@@ -108,9 +104,7 @@ def resample(problem: Problem, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarr
     N, T = problem.N, len(us)
     if T <= N:
         pad = N - T
-        return np.vstack([xs, np.tile(xs[-1], (pad, 1))]), np.vstack(
-            [us, np.zeros((pad, us.shape[1]))]
-        )
+        return np.vstack([xs, np.tile(xs[-1], (pad, 1))]), np.vstack([us, np.zeros((pad, us.shape[1]))])
     s = np.linspace(0, T, N + 1)
     x = np.column_stack([np.interp(s, np.arange(T + 1), xs[:, i]) for i in range(xs.shape[1])])
     u = problem.clip(us[np.minimum(s[:-1].astype(int), T - 1)] * T / N)

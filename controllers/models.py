@@ -48,7 +48,7 @@ class Model:
         return ca.Function("F", [x, u], [xn], ["x", "u"], ["x_next"])
 
 
-def _model(
+def make_model(
     name: str,
     states: tuple[str, ...],
     controls: tuple[str, ...],
@@ -56,9 +56,10 @@ def _model(
     drift: Callable[[ca.SX], ca.SX],
     input_matrix: Callable[[ca.SX], ca.SX],
     points: dict[str, Callable[[ca.SX], ca.SX]],
-    params: dict[str, float],
-    angle_states: tuple[int, ...],
+    params: dict[str, float] | None = None,
+    angle_states: tuple[int, ...] = (),
 ) -> Model:
+    """A model from its continuous drift f̄(x) and input matrix ḡ(x), given as SX → SX maps."""
     x = ca.SX.sym("x", len(states))
     return Model(
         name=name,
@@ -68,7 +69,7 @@ def _model(
         f_bar=ca.Function("f_bar", [x], [drift(x)]),
         g_bar=ca.Function("g_bar", [x], [input_matrix(x)]),
         points={k: ca.Function(f"p_{k}", [x], [p(x)]) for k, p in points.items()},
-        params=params,
+        params=params or {},
         angle_states=angle_states,
     )
 
@@ -86,7 +87,7 @@ def car(dt: float, L: float = 0.335) -> Model:
             ca.horzcat(ca.tan(ph) / L, 0), ca.horzcat(0, 1),
         )  # fmt: skip
 
-    return _model(
+    return make_model(
         "car", ("x", "y", "theta", "phi"), ("v", "omega"), dt, drift, input_matrix,
         {"car": lambda x: x[0:2]}, {"L": L}, (2, 3),
     )  # fmt: skip
@@ -117,7 +118,7 @@ def trailers(dt: float, L: float = 0.5, d1: float = 1.0, d2: float = 1.0) -> Mod
     def trailer(i: int) -> Callable[[ca.SX], ca.SX]:
         return lambda x: ca.vertcat(*trailer_positions(x, d1, d2)[i])
 
-    return _model(
+    return make_model(
         "trailers", ("x", "y", "theta", "phi", "theta1", "theta2"), ("v", "omega"), dt,
         drift, input_matrix,
         {"car": lambda x: x[0:2], "trailer1": trailer(0), "trailer2": trailer(1)},
@@ -181,9 +182,7 @@ def quadrotor(dt: float, **overrides: float) -> Model:
     def drift(x: ca.SX) -> ca.SX:
         eta, v, w = x[3:6], x[6:9], x[9:12]
         gyro = -ca.mtimes(inertia_inv, ca.cross(w, ca.mtimes(inertia, w)))
-        return ca.vertcat(
-            v, ca.mtimes(euler_rate_map(eta), w), ca.vertcat(0, 0, -grav) - kd * v / m, gyro
-        )
+        return ca.vertcat(v, ca.mtimes(euler_rate_map(eta), w), ca.vertcat(0, 0, -grav) - kd * v / m, gyro)
 
     def input_matrix(x: ca.SX) -> ca.SX:
         rot = euler_rotation(x[3], x[4], x[5])
@@ -193,7 +192,7 @@ def quadrotor(dt: float, **overrides: float) -> Model:
         return g
 
     states = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "wx", "wy", "wz")
-    return _model(
+    return make_model(
         "quadrotor", states, ("thrust", "tau_x", "tau_y", "tau_z"), dt, drift, input_matrix,
         {"body": lambda x: x[0:3]}, prm, (3, 4, 5),
     )  # fmt: skip

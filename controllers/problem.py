@@ -59,10 +59,7 @@ class Problem:
     def point_positions(self, X: np.ndarray) -> dict[str, np.ndarray]:
         """Each barrier point's position for states of shape (..., n) -> (..., d)."""
         flat = X.reshape(-1, X.shape[-1])
-        return {
-            k: np.asarray(f(flat.T)).T.reshape(*X.shape[:-1], -1)
-            for k, f in self.model.points.items()
-        }
+        return {k: np.asarray(f(flat.T)).T.reshape(*X.shape[:-1], -1) for k, f in self.model.points.items()}
 
     def collisions(self, X: np.ndarray) -> np.ndarray:
         """True where a guarded point lies inside an obstacle; X (..., n) -> (...)."""

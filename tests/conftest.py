@@ -1,0 +1,30 @@
+"""Shared fixtures: bundled scenarios and their solved nominals, built once per test session."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+from app.methods import make_policy, scenario_guess
+from app.scenarios import Scenario, load_scenario
+from controllers.tpfc import TPFC
+
+
+@functools.cache
+def scenario(name: str) -> Scenario:
+    return load_scenario(name)
+
+
+@functools.cache
+def planned(name: str, method: str = "tpfc") -> TPFC:
+    """A policy with its nominal and gains computed (shared: tests must not mutate it)."""
+    sc = scenario(name)
+    policy = make_policy(sc, method, scenario_guess(sc))
+    policy.plan(sc.problem.x0)
+    return policy
+
+
+@pytest.fixture(scope="session")
+def car_paper() -> TPFC:
+    return planned("car-paper")

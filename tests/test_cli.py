@@ -1,0 +1,69 @@
+"""The `tpfc` command as a user runs it: real processes, JSON outputs, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def tpfc(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, timeout=600
+    )
+
+
+def test_scenarios_lists_every_bundled_scenario() -> None:
+    out = tpfc("scenarios")
+    assert out.returncode == 0
+    names = [line.split()[0] for line in out.stdout.splitlines()]
+    assert names == sorted(["car", "car-paper", "quadrotor", "trailers", "trailers-paper"])
+
+
+def test_plan_writes_the_design_json_and_a_plot(tmp_path: Path) -> None:
+    out = tpfc(
+        "plan",
+        "trailers-paper",
+        "--json",
+        str(tmp_path / "p.json"),
+        "--plot",
+        str(tmp_path / "p.png"),
+    )
+    assert out.returncode == 0, out.stderr
+    assert "Solve_Succeeded" in out.stdout and "cost" in out.stdout
+    plan = json.loads((tmp_path / "p.json").read_text())
+    for key in ("scenario", "status", "cost", "solve_time_s", "iterations", "x", "u", "K", "G0"):
+        assert key in plan
+    assert np.shape(plan["x"]) == (181, 6) and np.shape(plan["u"]) == (180, 2)
+    assert np.shape(plan["K"]) == (180, 2, 6) and np.shape(plan["G0"]) == (6,)
+    assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_mc_is_reproducible_for_a_seed(tmp_path: Path) -> None:
+    runs = []
+    for k in range(2):
+        path = tmp_path / f"mc{k}.json"
+        out = tpfc("mc", "car-paper", "--method", "tpfc", "--eps", "0.05", "--runs", "10", "--seed", "3",
+                   "--json", str(path))  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        runs.append(json.loads(path.read_text()))
+        assert "cost mean" in out.stdout and "collision rate" in out.stdout and "goal rate" in out.stdout
+    keys = ("method", "eps", "runs", "cost_mean", "cost_median", "cost_std", "collision_rate",
+            "goal_rate", "replans_mean", "wall_time_s", "costs")  # fmt: skip
+    assert all(k in runs[0] for k in keys)
+    assert runs[0]["costs"] == runs[1]["costs"] and len(runs[0]["costs"]) == 10
+
+
+def test_errors_are_one_line_on_stderr_with_a_non_zero_exit(tmp_path: Path) -> None:
+    out = tpfc("plan", "no-such-scenario")
+    assert out.returncode == 1
+    assert out.stderr.strip().count("\n") == 0 and "unknown scenario 'no-such-scenario'" in out.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = 1\n")
+    out = tpfc("mc", str(bad), "--eps", "0.1", "--runs", "2")
+    assert out.returncode == 1 and str(bad) in out.stderr and out.stderr.strip().count("\n") == 0
+    out = tpfc("mc", "car-paper", "--eps", "0.1", "--runs", "0")
+    assert out.returncode == 2 and "--runs" in out.stderr

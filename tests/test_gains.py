@@ -1,0 +1,105 @@
+"""The decoupled gains against ground truth: re-solved NLPs, the NLP's multipliers, and LQR."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from controllers.costs import Cost
+from controllers.gains import GainComputer
+from controllers.models import make_model
+from controllers.planner import Planner
+from controllers.problem import Problem
+from controllers.tpfc import TPFC
+from tests.conftest import planned, scenario
+
+FD_STEP = 1e-4
+TIGHT = {"tol": 1e-11, "acceptable_tol": 1e-9}
+
+
+def policy_jacobian(planner: Planner, policy: TPFC, t: int) -> np.ndarray:
+    """∂u*_t/∂x_t by central differences of re-solved tail problems from x̄_t ± h e_j."""
+    nom = policy.nominal
+    cols = []
+    for j in range(nom.x.shape[1]):
+        step = np.zeros(nom.x.shape[1])
+        step[j] = FD_STEP
+        up = planner.solve(nom.x[t] + step, t0=t, warm=nom).u[t]
+        down = planner.solve(nom.x[t] - step, t0=t, warm=nom).u[t]
+        cols.append((up - down) / (2 * FD_STEP))
+    return np.column_stack(cols)
+
+
+def assert_rows_match(K: np.ndarray, J: np.ndarray, rtol: float = 0.02) -> None:
+    """Per control row: ‖K − J‖ ≤ rtol ‖J‖ (rows of J that are zero must be zero in K)."""
+    for row_k, row_j in zip(K, J, strict=True):
+        scale = np.linalg.norm(row_j)
+        assert np.linalg.norm(row_k - row_j) <= rtol * scale + 1e-6, (row_k, row_j)
+
+
+@pytest.mark.parametrize("name", ["car-paper", "trailers-paper", "quadrotor"])
+def test_active_set_gains_are_the_derivative_of_the_resolved_nlp(name: str) -> None:
+    active_policy = planned(name, "tpfc-active")
+    planner = Planner(scenario(name).problem, TIGHT)
+    N = active_policy.problem.N
+    for t in np.linspace(1, N - 2, 5).astype(int):
+        J = policy_jacobian(planner, active_policy, int(t))
+        assert_rows_match(active_policy.gains.K[t], J)
+
+
+@pytest.mark.parametrize("name", ["car-paper", "trailers-paper", "quadrotor"])
+def test_paper_gains_equal_the_derivative_where_no_bound_is_active_from_t_on(name: str) -> None:
+    policy = planned(name, "tpfc")
+    planner = Planner(scenario(name).problem, TIGHT)
+    active_after = np.flip(np.cumsum(np.flip(policy.gains.active.any(axis=1))))
+    free_nodes = np.flatnonzero(active_after == 0)
+    assert free_nodes.size >= 3, "scenario has no bound-free tail to test on"
+    for t in free_nodes[np.linspace(0, free_nodes.size - 1, 3).astype(int)]:
+        assert_rows_match(policy.gains.K[t], policy_jacobian(planner, policy, int(t)))
+
+
+@pytest.mark.parametrize("name", ["car-paper", "trailers", "quadrotor"])
+def test_co_state_g0_equals_the_nlp_dynamics_multiplier(name: str) -> None:
+    policy = planned(name)
+    np.testing.assert_allclose(policy.gains.G[0], -policy.nominal.initial_multiplier, rtol=1e-5, atol=1e-6)
+
+
+def linear_quadratic_problem() -> Problem:
+    """A planar double integrator: F is linear, the cost quadratic, no bound ever active."""
+    dt = 0.1
+    Ac = np.block([[np.zeros((2, 2)), np.eye(2)], [np.zeros((2, 2)), -0.3 * np.eye(2)]])
+    Bc = np.vstack([np.zeros((2, 2)), np.eye(2)])
+    model = make_model(
+        "double-integrator", ("px", "py", "vx", "vy"), ("ax", "ay"), dt,
+        lambda x: ca.mtimes(ca.DM(Ac), x), lambda x: ca.DM(Bc), {"body": lambda x: x[0:2]},
+    )  # fmt: skip
+    cost = Cost(np.array([1.0, -2.0, 0, 0]), np.diag([3.0, 1.0, 0.5, 0.2]), np.diag([0.4, 0.7]),
+                np.diag([50.0, 40.0, 5.0, 5.0]), ())  # fmt: skip
+    return Problem(model, cost, 40, np.array([0.0, 0.0, 0.5, 0.0]), np.full(2, -1e3), np.full(2, 1e3), 0.1)
+
+
+def test_both_variants_equal_finite_horizon_lqr_on_a_linear_quadratic_problem() -> None:
+    pb = linear_quadratic_problem()
+    plan = Planner(pb).solve(pb.x0)
+    dt = pb.model.dt
+    A = np.eye(4) + dt * np.block([[np.zeros((2, 2)), np.eye(2)], [np.zeros((2, 2)), -0.3 * np.eye(2)]])
+    B = dt * np.vstack([np.zeros((2, 2)), np.eye(2)])
+    Q, R, P = 2 * pb.cost.W_x, 2 * pb.cost.W_u, 2 * pb.cost.W_f
+    K_lqr = np.zeros((pb.N, 2, 4))
+    for t in range(pb.N - 1, -1, -1):
+        K_lqr[t] = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+        P = Q + A.T @ P @ (A + B @ K_lqr[t])
+    computer = GainComputer(pb)
+    for variant in ("paper", "active-set"):
+        gains = computer.compute(plan.x, plan.u, variant)
+        np.testing.assert_allclose(gains.K, K_lqr, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(gains.P[0], P, rtol=1e-9)
+
+
+def test_variants_differ_exactly_where_a_bound_is_active(car_paper: TPFC) -> None:
+    active = planned("car-paper", "tpfc-active").gains
+    paper = car_paper.gains
+    assert active.active.any(), "car-paper saturates its speed on the nominal"
+    np.testing.assert_array_equal(active.K[active.active], 0.0)
+    assert np.abs(paper.K[active.active]).max() > 0.1

@@ -1,0 +1,107 @@
+"""Closed loop on the noisy model: common random numbers, ε = 0, feedback, replanning, NaNs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.model_plant import ModelPlant, episode_noise
+from app.runner import run_episodes, summarize
+from controllers.tpfc import TPFC
+from tests.conftest import planned
+
+
+def fresh(name: str, method: str = "tpfc", threshold: float | None = None) -> TPFC:
+    """A policy sharing the cached nominal, with its own per-episode state."""
+    base = planned(name, method)
+    policy = TPFC(base.problem, base.guess, base.variant, base.threshold if threshold is None else threshold,
+                  base.planner)  # fmt: skip
+    policy.nominal, policy.gains = base.nominal, base.gains
+    return policy
+
+
+def test_the_same_seed_gives_identical_episodes_and_another_seed_does_not() -> None:
+    pb = planned("car-paper").problem
+    a = run_episodes(pb, fresh("car-paper"), ModelPlant(pb, 0.05, seed=7), range(12))
+    b = run_episodes(pb, fresh("car-paper"), ModelPlant(pb, 0.05, seed=7), range(12))
+    c = run_episodes(pb, fresh("car-paper"), ModelPlant(pb, 0.05, seed=8), range(12))
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.cost, b.cost)
+    assert not np.allclose(a.cost, c.cost)
+
+
+def test_an_episode_sees_the_same_noise_whatever_batch_it_runs_in() -> None:
+    pb = planned("car-paper").problem
+    whole = run_episodes(pb, fresh("car-paper", threshold=0), ModelPlant(pb, 0.1, 3), range(6))
+    part = run_episodes(pb, fresh("car-paper", threshold=0), ModelPlant(pb, 0.1, 3), [4, 2])
+    np.testing.assert_allclose(part.x, whole.x[[4, 2]], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(episode_noise(3, 4, 5, 2), episode_noise(3, 4, 5, 2))
+
+
+@pytest.mark.parametrize("name", ["car-paper", "trailers-paper", "quadrotor"])
+def test_without_noise_the_closed_loop_is_the_nominal(name: str) -> None:
+    policy = fresh(name)
+    pb = policy.problem
+    batch = run_episodes(pb, policy, ModelPlant(pb, 0.0), range(3))
+    np.testing.assert_allclose(batch.x, np.repeat(policy.nominal.x[None], 3, axis=0), atol=1e-6)
+    np.testing.assert_allclose(batch.cost, policy.nominal.cost, rtol=1e-6)
+    assert batch.reached.all() and batch.replans.sum() == 0
+
+
+def open_loop_costs(policy: TPFC, eps: float, runs: int) -> np.ndarray:
+    """The nominal controls applied blindly: what feedback has to beat."""
+    pb, nom = policy.problem, policy.nominal
+    plant = ModelPlant(pb, eps, seed=0)
+    X = [plant.reset(range(runs))]
+    for t in range(pb.N):
+        X.append(plant.step(np.tile(nom.u[t], (runs, 1))))
+    return pb.trajectory_cost(np.stack(X, axis=1), np.tile(nom.u[None], (runs, 1, 1)))
+
+
+@pytest.mark.parametrize("name", ["car-paper", "quadrotor"])
+def test_feedback_beats_the_open_loop_nominal_under_noise(name: str) -> None:
+    policy = fresh(name, "tpfc-active", threshold=0)
+    pb = policy.problem
+    batch = run_episodes(pb, policy, ModelPlant(pb, 0.05, seed=0), range(40))
+    blind = open_loop_costs(policy, 0.05, 40)
+    assert np.median(batch.cost) < 0.5 * np.median(blind)
+    assert batch.reached.mean() >= 0.8
+
+
+def test_replanning_fires_on_the_cost_fraction_and_resets_it() -> None:
+    policy = fresh("car-paper", "tpfc-active", threshold=0.01)
+    pb = policy.problem
+    batch = run_episodes(pb, policy, ModelPlant(pb, 0.1, seed=1), range(4))
+    assert batch.replans.sum() > 0
+    assert policy.replan_failures.sum() == 0
+    summary = summarize("tpfc-active", 0.1, batch, 1.0)
+    assert summary["replans_mean"] == pytest.approx(batch.replans.mean())
+    t = pb.N - 1
+    assert np.all(policy.cost_fraction(t, policy._x[:, t]) == 0.0)
+
+
+class NaNAfter(ModelPlant):
+    """The model plant, except episode 0's state turns NaN at step 5 (a simulator blow-up)."""
+
+    def step(self, U: np.ndarray) -> np.ndarray:
+        X = super().step(U)
+        if self._t >= 5:
+            self._X[0] = np.nan
+            X[0] = np.nan
+        return X
+
+
+def test_a_diverged_episode_is_reported_and_spares_the_others() -> None:
+    policy = fresh("car-paper", threshold=0.1)
+    pb = policy.problem
+    batch = run_episodes(pb, policy, NaNAfter(pb, 0.02, seed=0), range(3))
+    assert batch.diverged.tolist() == [True, False, False]
+    assert np.isnan(batch.cost[0]) and np.isfinite(batch.cost[1:]).all()
+    summary = summarize("tpfc", 0.02, batch, 0.0)
+    assert summary["diverged_rate"] == pytest.approx(1 / 3) and summary["costs"][0] is None
+    assert summary["cost_mean"] == pytest.approx(np.mean(batch.cost[1:]))
+
+
+def test_negative_noise_is_refused() -> None:
+    with pytest.raises(ValueError, match="eps"):
+        ModelPlant(planned("car-paper").problem, -0.1)

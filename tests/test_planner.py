@@ -1,0 +1,61 @@
+"""The planner on every bundled scenario, its warm start, its tail problems and its failures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.scenarios import bundled_names
+from controllers.guess import initial_guess
+from controllers.planner import ACCEPTED, Planner, PlanningError
+from tests.conftest import planned, scenario
+
+
+@pytest.mark.parametrize("name", bundled_names())
+def test_every_bundled_scenario_plans_to_ipopt_success_near_its_goal(name: str) -> None:
+    policy = planned(name)
+    nom, pb = policy.nominal, policy.problem
+    assert nom.status in ACCEPTED
+    assert np.isfinite(nom.cost) and nom.cost > 0
+    np.testing.assert_allclose(nom.x[0], pb.x0, atol=1e-9)
+    assert pb.goal_distance(nom.x[-1]) < pb.goal_tolerance
+    slack = 1e-7 * np.maximum(1.0, np.abs(pb.u_upper - pb.u_lower))  # Ipopt's bound_relax_factor
+    assert np.all(nom.u >= pb.u_lower - slack) and np.all(nom.u <= pb.u_upper + slack)
+    # the nominal obeys the model: x̄_{t+1} = F(x̄_t, ū_t)
+    np.testing.assert_allclose(pb.step(nom.x[:-1], nom.u), nom.x[1:], atol=1e-7)
+    assert not pb.collisions(nom.x).any() or name == "trailers-paper"
+
+
+def test_trailers_paper_nominal_grazes_the_authors_ellipse_only_briefly() -> None:
+    policy = planned("trailers-paper")
+    assert policy.problem.collisions(policy.nominal.x).sum() <= 8
+
+
+def test_tail_problem_from_the_nominal_reproduces_the_nominal_tail(car_paper) -> None:
+    """Bellman: re-solving from x̄_t at time t gives back (x̄, ū) from t on."""
+    nom = car_paper.nominal
+    tail = car_paper.planner.solve(nom.x[100], t0=100, warm=nom)
+    np.testing.assert_allclose(tail.u[100:], nom.u[100:], atol=1e-4)
+    np.testing.assert_allclose(tail.x[100:], nom.x[100:], atol=1e-4)
+    assert tail.iterations < nom.iterations
+
+
+def test_warm_start_needs_fewer_iterations_than_a_cold_start_from_the_same_state(car_paper) -> None:
+    nom, planner = car_paper.nominal, car_paper.planner
+    x = nom.x[60] + np.array([0.05, -0.05, 0.02, 0.0])
+    warm = planner.solve(x, t0=60, warm=nom)
+    cold = planner.solve(x, t0=60, guess=(nom.x, nom.u))
+    assert warm.iterations < cold.iterations
+
+
+def test_solver_failure_is_an_error_carrying_ipopts_status() -> None:
+    pb = scenario("car-paper").problem
+    guess = initial_guess(pb, seed=1, clearance=0.3)
+    with pytest.raises(PlanningError, match="Maximum_Iterations_Exceeded") as info:
+        Planner(pb, {"max_iter": 3}).solve(pb.x0, guess=guess)
+    assert info.value.status == "Maximum_Iterations_Exceeded"
+
+
+def test_non_finite_start_state_is_refused_before_ipopt_runs(car_paper) -> None:
+    with pytest.raises(PlanningError, match="non-finite"):
+        car_paper.planner.solve(np.array([0.0, np.nan, 0.0, 0.0]))
