@@ -16,7 +16,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from controllers.costs import Barrier, Cost
+from controllers.costs import Barrier, Cost, StateLimit
 from controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
 from controllers.models import BUILDERS, QUADROTOR_DEFAULTS, build_model
 from controllers.problem import Problem
@@ -63,6 +63,7 @@ class ObstacleSection(Strict):
     E: list[list[float]] | None = None
     rho: Positive
     gamma: Positive = 1.0
+    margin: Annotated[float, Field(ge=0)] = 0.0  # metres added to every semi-axis of the barrier
     points: list[str] | None = None  # model points it guards; default all
     collision_mesh: str | None = None  # solid for collision checks (default: mesh, else E)
 
@@ -71,6 +72,16 @@ class ObstacleSection(Strict):
         if (self.mesh is None) == (self.center is None or self.E is None):
             raise ValueError("give either `mesh` or both `center` and `E`")
         return self
+
+
+class StateLimitSection(Strict):
+    """A soft limit on one named state (for example the steering angle phi)."""
+
+    state: str
+    lower: float
+    upper: float
+    rho: Positive = 20.0
+    gamma: Positive = 1.0
 
 
 class ReplanSection(Strict):
@@ -90,6 +101,7 @@ class ScenarioFile(Strict):
     problem: ProblemSection
     cost: CostSection
     obstacles: list[ObstacleSection] = []
+    state_limits: list[StateLimitSection] = []
     replan: ReplanSection = ReplanSection()
     guess: GuessSection = GuessSection()
 
@@ -152,6 +164,7 @@ class Scenario:
             W_u=_matrix(s.cost.W_u, m, "cost.W_u"),
             W_f=_matrix(s.cost.W_f, n, "cost.W_f"),
             barriers=tuple(b for i, o in enumerate(s.obstacles) for b in self._barriers(i, o, model)),
+            limits=tuple(self._limit(i, lim, model) for i, lim in enumerate(s.state_limits)),
         )
         problem = Problem(model, cost, s.problem.N, np.array(s.problem.x0, dtype=float), lo, hi,
                           s.problem.goal_tolerance)  # fmt: skip
@@ -159,6 +172,15 @@ class Scenario:
             if problem.collisions(state[None])[0]:
                 raise ValueError(f"{field}: lies inside an obstacle, so the problem is infeasible")
         return problem
+
+    @staticmethod
+    def _limit(i: int, lim: StateLimitSection, model: Any) -> StateLimit:
+        where = f"state_limits[{i}]"
+        if lim.state not in model.state_names:
+            raise ValueError(f"{where}.state: expected one of {list(model.state_names)}, got {lim.state!r}")
+        if lim.lower >= lim.upper:
+            raise ValueError(f"{where}.lower: must be below upper, got {lim.lower} and {lim.upper}")
+        return StateLimit(model.state_names.index(lim.state), lim.lower, lim.upper, lim.rho, lim.gamma)
 
     def _resolve(self, rel: str, field: str) -> Path:
         path = (self.path.parent / rel).resolve()
@@ -183,6 +205,7 @@ class Scenario:
             body = ConvexBody.of_points(
                 hull_points(self._resolve(o.collision_mesh, f"{where}.collision_mesh"), dim)
             )
+        ell = ell.inflated(o.margin)
         names = o.points if o.points is not None else list(model.points)
         bad = set(names) - set(model.points)
         if bad:

@@ -39,6 +39,22 @@ class Barrier:
 
 
 @dataclass(frozen=True)
+class StateLimit:
+    """A soft box on one state, as the paper treats state constraints: an exponential penalty
+    `Γ exp(ρ ((x_i − mid) / half)² − ρ)`, equal to Γ on the limit and steep beyond it."""
+
+    index: int
+    lower: float
+    upper: float
+    rho: float
+    gamma: float = 1.0
+
+    def level(self, x: ca.SX | np.ndarray) -> ca.SX | np.ndarray:
+        mid, half = 0.5 * (self.upper + self.lower), 0.5 * (self.upper - self.lower)
+        return ((x[self.index] - mid) / half) ** 2
+
+
+@dataclass(frozen=True)
 class Cost:
     """Weights and barriers of the optimal control problem; all matrices are dense."""
 
@@ -47,12 +63,16 @@ class Cost:
     W_u: np.ndarray
     W_f: np.ndarray
     barriers: tuple[Barrier, ...]
+    limits: tuple[StateLimit, ...] = ()
 
     def barrier_sum(self, model: Model, x: ca.SX) -> ca.SX:
+        """Obstacle barriers plus state-limit penalties: the state-only, non-quadratic part of l."""
         total = ca.SX(0)
         for b in self.barriers:
             d = model.points[b.point](x) - b.ellipsoid.center
             total += b.gamma * ca.exp(-b.rho * ca.mtimes([d.T, b.ellipsoid.shape, d]) + b.rho)
+        for lim in self.limits:
+            total += lim.gamma * ca.exp(lim.rho * lim.level(x) - lim.rho)
         return total
 
     def stage(self, model: Model) -> ca.Function:

@@ -37,6 +37,14 @@ class Ellipsoid:
         unit = np.pi if self.dim == 2 else 4.0 / 3.0 * np.pi
         return float(unit / np.sqrt(np.linalg.det(self.shape)))
 
+    def inflated(self, margin: float) -> Ellipsoid:
+        """The same ellipsoid with every semi-axis longer by `margin` (a clearance for the body)."""
+        if margin == 0:
+            return self
+        vals, vecs = np.linalg.eigh(self.shape)
+        axes = 1.0 / np.sqrt(vals) + margin
+        return Ellipsoid(self.center, (vecs / axes**2) @ vecs.T)
+
     def level(self, points: np.ndarray) -> np.ndarray:
         """`(p − c)ᵀ E (p − c)` for points of shape (..., d): < 1 inside."""
         d = points - self.center

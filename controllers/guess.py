@@ -13,8 +13,7 @@ from controllers.problem import Problem
 
 RRT_STEPS_PER_EDGE = 5
 RRT_GOAL_BIAS = 0.15
-MAX_STEER = 0.6  # rad: the RRT keeps |φ| below this, well away from tan's pole
-MAX_HITCH = 1.2  # rad: and trailer hitch angles below this (no jack-knifing)
+MAX_HITCH = 1.2  # rad: the RRT keeps trailer hitch angles below this (no jack-knifing)
 
 
 class GuessError(RuntimeError):
@@ -34,10 +33,11 @@ def initial_guess(
 
 
 def _clear(problem: Problem, X: np.ndarray, clearance: float) -> np.ndarray:
-    """Batch validity of states (..., n): clear of every ellipsoid and within steering limits."""
+    """Batch validity of states (..., n): clear of every ellipsoid, inside the state bounds."""
     ok = ~problem.within_levels(X, clearance)
-    ok &= np.abs(X[..., 3]) < MAX_STEER
-    if problem.model.nx == 6:
+    for lim in problem.cost.limits:
+        ok &= lim.level(np.moveaxis(X, -1, 0)) < 1.0
+    if problem.model.name == "trailers":
         ok &= (np.abs(X[..., 2] - X[..., 4]) < MAX_HITCH) & (np.abs(X[..., 4] - X[..., 5]) < MAX_HITCH)
     return ok
 
