@@ -100,6 +100,40 @@ def cmd_mc(args: argparse.Namespace) -> None:
         plot_run(sc.problem, sc.summary_meshes(), nom.x, nom.u, args.plot, batch.x, batch.u, title)
 
 
+def cmd_run(args: argparse.Namespace) -> None:
+    from app.physics_plant import SinglePhysics
+
+    sc = load_scenario(args.scenario)
+    policy = make_policy(sc, args.method, scenario_guess(sc))
+    start = time.perf_counter()
+    policy.plan(sc.problem.x0)
+    plant = SinglePhysics(sc, args.eps, args.seed) if args.plant == "physics" else ModelPlant(
+        sc.problem, args.eps, args.seed)  # fmt: skip
+    batch = run_episodes(sc.problem, policy, plant, [0], progress=sys.stderr.isatty())
+    summary = {"scenario": sc.name, "seed": args.seed, "nominal_cost": policy.nominal.cost}
+    summary |= summarize(args.method, args.eps, batch, time.perf_counter() - start)
+    summary |= {
+        "plant": args.plant,
+        "reached_goal": bool(batch.reached[0]),
+        "collisions": int(batch.collided[0]),
+        "replans": int(batch.replans[0]),
+        "final_state": batch.x[0, -1],
+        "goal_distance_m": float(sc.problem.goal_distance(batch.x[0, -1])),
+    }
+    print(
+        f"{sc.name} {args.method} on {args.plant}, eps={args.eps} seed={args.seed}: cost {summary['cost_mean']:.6g} "
+        f"(nominal {policy.nominal.cost:.6g}); reached goal {summary['reached_goal']} "
+        f"({summary['goal_distance_m']:.3f} m off), collision {bool(summary['collisions'])}, "
+        f"replans {summary['replans']}, {summary['wall_time_s']:.2f} s"
+    )
+    _write_json(args.json, summary)
+    args.out.mkdir(parents=True, exist_ok=True)
+    nom = policy.nominal
+    title = f"{sc.name}: {args.method} on {args.plant}, ε = {args.eps}"
+    plot_run(sc.problem, sc.summary_meshes(), nom.x, nom.u, args.out / "run.png", batch.x, batch.u, title)
+    _write_json(args.out / "run.json", summary | {"x": batch.x[0], "u": batch.u[0]})
+
+
 def cmd_bench(args: argparse.Namespace) -> None:
     from app.bench import bench
 
@@ -129,6 +163,27 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", type=Path)
     s.add_argument("--plot", type=Path, help="PNG of nominal and closed-loop paths")
     s.set_defaults(func=cmd_mc)
+
+    s = sub.add_parser("run", help="one closed-loop episode (physics or model plant)")
+    s.add_argument("scenario")
+    s.add_argument("--plant", choices=("model", "physics"), default="physics")
+    s.add_argument(
+        "--link",
+        choices=("none",),
+        default="none",
+        help="none: policy and plant in one process (the MAVLink link is not built yet)",
+    )
+    s.add_argument(
+        "--method",
+        choices=METHODS,
+        default="tpfc-active",
+        help="default tpfc-active: the paper's gains ignore saturated controls (README)",
+    )
+    s.add_argument("--eps", type=float, default=0.0)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--json", type=Path)
+    s.add_argument("--out", type=Path, default=Path("out"), help="directory for run.png and run.json")
+    s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("bench", help="time planning, gains and online control per method")
     s.add_argument("scenario")

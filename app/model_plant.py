@@ -44,3 +44,7 @@ class ModelPlant:
             self._X = self.problem.step(self._X, U) + self._scale * self._noise[self._t]
         self._t += 1
         return self._X.copy()
+
+    def collided(self, X: np.ndarray) -> np.ndarray:
+        """A guarded point entered an obstacle's solid at some step: X (M, T, n) -> (M,)."""
+        return self.problem.collisions(X).any(axis=1)

@@ -27,6 +27,10 @@ class BatchPlant(Protocol):
 
     def step(self, U: np.ndarray) -> np.ndarray: ...
 
+    def collided(self, X: np.ndarray) -> np.ndarray:
+        """Per episode, whether it hit an obstacle, given its trajectory X (M, N+1, n)."""
+        ...
+
 
 @dataclass(frozen=True)
 class Episodes:
@@ -65,7 +69,7 @@ def run_episodes(
     diverged = ~np.all(np.isfinite(X), axis=(1, 2))
     with np.errstate(all="ignore"):  # diverged rows hold NaN/inf; they are masked below
         cost = problem.trajectory_cost(np.nan_to_num(X), U)
-        collided = problem.collisions(np.nan_to_num(X, nan=np.inf)).any(axis=1) & ~diverged
+        collided = plant.collided(np.nan_to_num(X, nan=np.inf)) & ~diverged
     cost[diverged] = np.nan
     return Episodes(
         indices=np.asarray(episodes),

@@ -1,0 +1,61 @@
+"""The physics plant for a scenario: its URDF, model parameters and meshes handed to `physics/`.
+
+The runner drives batches; a physics world holds one vehicle, so `SinglePhysics` presents one
+PyBullet episode as a batch of one, and reports collisions from contact points.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from app.scenarios import Scenario, ScenarioError
+from physics.plant import PhysicsPlant
+from physics.spec import VehicleSpec, WorldSpec
+
+
+def urdf_path(model: str) -> Path:
+    return Path(str(resources.files("assets") / "urdf" / f"{model}.urdf"))
+
+
+def physics_specs(sc: Scenario, friction: float | None = None) -> tuple[VehicleSpec, WorldSpec]:
+    pb = sc.problem
+    vehicle = VehicleSpec(
+        kind=pb.model.name,
+        urdf=urdf_path(pb.model.name),
+        params=dict(pb.model.params),
+        x0=pb.x0.copy(),
+        control_period=pb.model.dt,
+        u_lower=pb.u_lower.copy(),
+        u_upper=pb.u_upper.copy(),
+    )
+    world = WorldSpec(obstacle_meshes=tuple(sc.summary_meshes()))
+    if friction is not None:
+        world = WorldSpec(world.obstacle_meshes, friction, world.substep_hz)
+    if pb.model.name != "quadrotor" and not world.obstacle_meshes and pb.cost.barriers:
+        raise ScenarioError(f"{sc.path}: obstacles have no mesh, so the physics world would have none")
+    return vehicle, world
+
+
+class SinglePhysics:
+    """One PyBullet episode behind the runner's batch interface (episode k uses seed + k)."""
+
+    name = "physics"
+
+    def __init__(self, sc: Scenario, eps: float, seed: int = 0, friction: float | None = None) -> None:
+        self.plant = PhysicsPlant(*physics_specs(sc, friction), eps=eps)
+        self.seed = seed
+
+    def reset(self, episodes: Sequence[int]) -> np.ndarray:
+        if len(episodes) != 1:
+            raise ValueError("the physics plant runs one episode at a time")
+        return self.plant.reset(self.seed + int(episodes[0]))[None]
+
+    def step(self, U: np.ndarray) -> np.ndarray:
+        return self.plant.step(U[0])[None]
+
+    def collided(self, X: np.ndarray) -> np.ndarray:
+        return np.array([self.plant.collided])

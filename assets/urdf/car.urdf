@@ -1,0 +1,56 @@
+<?xml version="1.0"?>
+<robot name="car">
+  <link name="chassis">
+    <inertial><origin xyz="0.1675 0 0.02"/><mass value="3.5"/><inertia ixx="0.0123958" iyy="0.0559198" izz="0.0668573" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0.1675 0 0.02"/><geometry><box size="0.435 0.2 0.05"/></geometry><material name="chassis_m"><color rgba="0.2 0.4 0.8 1"/></material></visual>
+    <collision><origin xyz="0.1675 0 0.02"/><geometry><box size="0.435 0.2 0.05"/></geometry></collision>
+  </link>
+  <link name="rear_left_wheel">
+    <inertial><mass value="0.1"/><inertia ixx="7.58333e-05" iyy="0.000125" izz="7.58333e-05" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.05" length="0.04"/></geometry><material name="rear_left_wheel_m"><color rgba="0.1 0.1 0.1 1"/></material></visual>
+    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.05" length="0.04"/></geometry></collision>
+  </link>
+  <joint name="rear_left_drive" type="continuous">
+    <parent link="chassis"/><child link="rear_left_wheel"/><origin xyz="0 0.12 0"/><axis xyz="0 1 0"/>
+  </joint>
+  <link name="front_left_knuckle">
+    <inertial><origin xyz="0 0 0"/><mass value="0.05"/><inertia ixx="3.33333e-06" iyy="3.33333e-06" izz="3.33333e-06" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0 0 0"/><geometry><box size="0.02 0.02 0.02"/></geometry><material name="front_left_knuckle_m"><color rgba="0.2 0.4 0.8 1"/></material></visual>
+    <collision><origin xyz="0 0 0"/><geometry><box size="0.02 0.02 0.02"/></geometry></collision>
+  </link>
+  <joint name="front_left_steer" type="revolute">
+    <parent link="chassis"/><child link="front_left_knuckle"/><origin xyz="0.335 0.12 0"/><axis xyz="0 0 1"/><limit lower="-1.0" upper="1.0" effort="20" velocity="10"/>
+  </joint>
+  <link name="front_left_wheel">
+    <inertial><mass value="0.1"/><inertia ixx="7.58333e-05" iyy="0.000125" izz="7.58333e-05" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.05" length="0.04"/></geometry><material name="front_left_wheel_m"><color rgba="0.1 0.1 0.1 1"/></material></visual>
+    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.05" length="0.04"/></geometry></collision>
+  </link>
+  <joint name="front_left_roll" type="continuous">
+    <parent link="front_left_knuckle"/><child link="front_left_wheel"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>
+  </joint>
+  <link name="rear_right_wheel">
+    <inertial><mass value="0.1"/><inertia ixx="7.58333e-05" iyy="0.000125" izz="7.58333e-05" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.05" length="0.04"/></geometry><material name="rear_right_wheel_m"><color rgba="0.1 0.1 0.1 1"/></material></visual>
+    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.05" length="0.04"/></geometry></collision>
+  </link>
+  <joint name="rear_right_drive" type="continuous">
+    <parent link="chassis"/><child link="rear_right_wheel"/><origin xyz="0 -0.12 0"/><axis xyz="0 1 0"/>
+  </joint>
+  <link name="front_right_knuckle">
+    <inertial><origin xyz="0 0 0"/><mass value="0.05"/><inertia ixx="3.33333e-06" iyy="3.33333e-06" izz="3.33333e-06" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0 0 0"/><geometry><box size="0.02 0.02 0.02"/></geometry><material name="front_right_knuckle_m"><color rgba="0.2 0.4 0.8 1"/></material></visual>
+    <collision><origin xyz="0 0 0"/><geometry><box size="0.02 0.02 0.02"/></geometry></collision>
+  </link>
+  <joint name="front_right_steer" type="revolute">
+    <parent link="chassis"/><child link="front_right_knuckle"/><origin xyz="0.335 -0.12 0"/><axis xyz="0 0 1"/><limit lower="-1.0" upper="1.0" effort="20" velocity="10"/>
+  </joint>
+  <link name="front_right_wheel">
+    <inertial><mass value="0.1"/><inertia ixx="7.58333e-05" iyy="0.000125" izz="7.58333e-05" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.05" length="0.04"/></geometry><material name="front_right_wheel_m"><color rgba="0.1 0.1 0.1 1"/></material></visual>
+    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.05" length="0.04"/></geometry></collision>
+  </link>
+  <joint name="front_right_roll" type="continuous">
+    <parent link="front_right_knuckle"/><child link="front_right_wheel"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>
+  </joint>
+</robot>

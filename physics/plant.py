@@ -1,0 +1,90 @@
+"""The physics plant: one PyBullet world (DIRECT mode) behind `reset(seed)` / `step(u)`.
+
+A control is held for one control period, split into substeps at the world's rate; actuator
+noise ε·σ·ξ (σ each control's saturation magnitude) is drawn once per period from the seed's
+stream, then the noisy control is clipped to the bounds (actuators saturate). Everything is
+deterministic: the same seed gives the same trajectory bit for bit.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+import pybullet_data
+
+from physics.spec import VehicleSpec, WorldSpec
+from physics.vehicles import GroundVehicle, Quadrotor
+
+
+class PhysicsPlant:
+    """PyBullet simulation of one vehicle among static mesh obstacles."""
+
+    name = "physics"
+
+    def __init__(self, vehicle: VehicleSpec, world: WorldSpec, eps: float = 0.0) -> None:
+        if eps < 0 or not np.isfinite(eps):
+            raise ValueError(f"noise level eps must be a finite number ≥ 0, got {eps}")
+        self.vehicle_spec, self.world, self.eps = vehicle, world, eps
+        self.substeps = max(1, round(vehicle.control_period * world.substep_hz))
+        self.client = p.connect(p.DIRECT)
+        self.vehicle: GroundVehicle | Quadrotor | None = None
+        self.sim_time = 0.0
+
+    def close(self) -> None:
+        if p.isConnected(self.client):
+            p.disconnect(self.client)
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: pybullet may already be gone
+            pass
+
+    def _build(self) -> None:
+        c = self.client
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setTimeStep(1.0 / self.world.substep_hz, physicsClientId=c)
+        plane = p.loadURDF(str(Path(pybullet_data.getDataPath()) / "plane.urdf"), physicsClientId=c)
+        p.changeDynamics(plane, -1, lateralFriction=self.world.friction, physicsClientId=c)
+        self.obstacles = []
+        for mesh in self.world.obstacle_meshes:
+            shape = p.createCollisionShape(p.GEOM_MESH, fileName=str(mesh), flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+                                           physicsClientId=c)  # fmt: skip
+            visual = p.createVisualShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=c)
+            self.obstacles.append(p.createMultiBody(0, shape, visual, physicsClientId=c))
+        spec = self.vehicle_spec
+        self.vehicle = Quadrotor(c, spec) if spec.kind == "quadrotor" else GroundVehicle(c, spec)
+        for link in range(-1, p.getNumJoints(self.vehicle.body, physicsClientId=c)):
+            p.changeDynamics(self.vehicle.body, link, lateralFriction=self.world.friction, physicsClientId=c)
+
+    def reset(self, seed: int = 0) -> np.ndarray:
+        """Rebuild the world and start the vehicle at x0; the seed fixes the actuator noise."""
+        self._build()
+        self.rng = np.random.default_rng(seed)
+        self.sim_time, self.collided = 0.0, False
+        return self.vehicle.state()
+
+    def step(self, u: np.ndarray) -> np.ndarray:
+        """Hold the control for one period; returns the state in model coordinates."""
+        spec = self.vehicle_spec
+        u = np.asarray(u, dtype=float)
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"non-finite control {u}")
+        noisy = np.clip(u + self.eps * spec.noise_scale * self.rng.standard_normal(u.shape), spec.u_lower,
+                        spec.u_upper)  # fmt: skip
+        dt = 1.0 / self.world.substep_hz
+        for _ in range(self.substeps):
+            self.vehicle.apply(noisy, dt)
+            p.stepSimulation(physicsClientId=self.client)
+            self.collided |= self.in_contact()
+        self.sim_time += self.substeps * dt
+        return self.vehicle.state()
+
+    def in_contact(self) -> bool:
+        """True while the vehicle touches any obstacle."""
+        return any(
+            p.getContactPoints(self.vehicle.body, ob, physicsClientId=self.client) for ob in self.obstacles
+        )
