@@ -47,10 +47,14 @@ def bench(sc: Scenario, methods: list[str], runs: int, eps: float, seed: int) ->
         }
     out["methods"] = rows
     print(f"{sc.name}: ε = {eps}, {runs} model episodes, N = {pb.N}, guess {guess.time_s:.2f} s")
-    print(f"{'method':12s} {'total s':>8s} {'build s':>8s} {'plan s':>8s} {'gains ms':>9s} "
-          f"{'online ms/step':>15s} {f'{runs} eps s':>9s} {'cost mean':>11s} {'replans':>8s}")  # fmt: skip
+    print(
+        f"{'method':12s} {'total s':>8s} {'build s':>8s} {'plan s':>8s} {'gains ms':>9s} "
+        f"{'online ms/step':>15s} {f'{runs} eps s':>9s} {'cost mean':>11s} {'replans':>8s}"
+    )
     for method, r in rows.items():
-        print(f"{method:12s} {r['total_s']:8.3f} {r['build_s']:8.3f} {r['plan_s']:8.3f} "
-              f"{r['gain_s'] * 1e3:9.2f} {r['online_per_step_s'] * 1e3:15.4f} {r['mc_s']:9.2f} "
-              f"{r['cost_mean']:11.6g} {r['replans_mean']:8.2f}")  # fmt: skip
+        print(
+            f"{method:12s} {r['total_s']:8.3f} {r['build_s']:8.3f} {r['plan_s']:8.3f} "
+            f"{r['gain_s'] * 1e3:9.2f} {r['online_per_step_s'] * 1e3:15.4f} {r['mc_s']:9.2f} "
+            f"{r['cost_mean']:11.6g} {r['replans_mean']:8.2f}"
+        )
     return out

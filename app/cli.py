@@ -107,8 +107,11 @@ def cmd_run(args: argparse.Namespace) -> None:
     policy = make_policy(sc, args.method, scenario_guess(sc))
     start = time.perf_counter()
     policy.plan(sc.problem.x0)
-    plant = SinglePhysics(sc, args.eps, args.seed) if args.plant == "physics" else ModelPlant(
-        sc.problem, args.eps, args.seed)  # fmt: skip
+    plant = (
+        SinglePhysics(sc, args.eps, args.seed)
+        if args.plant == "physics"
+        else ModelPlant(sc.problem, args.eps, args.seed)
+    )
     batch = run_episodes(sc.problem, policy, plant, [0], progress=sys.stderr.isatty())
     summary = {"scenario": sc.name, "seed": args.seed, "nominal_cost": policy.nominal.cost}
     summary |= summarize(args.method, args.eps, batch, time.perf_counter() - start)
@@ -121,7 +124,8 @@ def cmd_run(args: argparse.Namespace) -> None:
         "goal_distance_m": float(sc.problem.goal_distance(batch.x[0, -1])),
     }
     print(
-        f"{sc.name} {args.method} on {args.plant}, eps={args.eps} seed={args.seed}: cost {summary['cost_mean']:.6g} "
+        f"{sc.name} {args.method} on {args.plant}, eps={args.eps} seed={args.seed}: "
+        f"cost {summary['cost_mean']:.6g} "
         f"(nominal {policy.nominal.cost:.6g}); reached goal {summary['reached_goal']} "
         f"({summary['goal_distance_m']:.3f} m off), collision {bool(summary['collisions'])}, "
         f"replans {summary['replans']}, {summary['wall_time_s']:.2f} s"

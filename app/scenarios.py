@@ -150,9 +150,11 @@ class Scenario:
         model = build_model(s.model.name, s.model.dt, s.model.params)
         n, m = model.nx, model.nu
         for field, value, size in (
-            ("problem.x0", s.problem.x0, n), ("problem.goal", s.problem.goal, n),
-            ("problem.u_lower", s.problem.u_lower, m), ("problem.u_upper", s.problem.u_upper, m),
-        ):  # fmt: skip
+            ("problem.x0", s.problem.x0, n),
+            ("problem.goal", s.problem.goal, n),
+            ("problem.u_lower", s.problem.u_lower, m),
+            ("problem.u_upper", s.problem.u_upper, m),
+        ):
             if len(value) != size:
                 raise ValueError(f"{field}: expected {size} values for model {model.name}, got {len(value)}")
         lo, hi = np.array(s.problem.u_lower), np.array(s.problem.u_upper)
@@ -166,8 +168,9 @@ class Scenario:
             barriers=tuple(b for i, o in enumerate(s.obstacles) for b in self._barriers(i, o, model)),
             limits=tuple(self._limit(i, lim, model) for i, lim in enumerate(s.state_limits)),
         )
-        problem = Problem(model, cost, s.problem.N, np.array(s.problem.x0, dtype=float), lo, hi,
-                          s.problem.goal_tolerance)  # fmt: skip
+        problem = Problem(
+            model, cost, s.problem.N, np.array(s.problem.x0, dtype=float), lo, hi, s.problem.goal_tolerance
+        )
         for field, state in (("problem.x0", problem.x0), ("problem.goal", cost.goal)):
             if problem.collisions(state[None])[0]:
                 raise ValueError(f"{field}: lies inside an obstacle, so the problem is infeasible")

@@ -55,9 +55,15 @@ class GainComputer:
         first = ca.Function(
             "first",
             [x, u],
-            [ca.jacobian(F, x), ca.jacobian(F, u), ca.gradient(ell, x), ca.hessian(ell, x)[0],
-             ca.jacobian(ca.gradient(ell, u), x), ca.hessian(ell, u)[0]],
-        )  # fmt: skip
+            [
+                ca.jacobian(F, x),
+                ca.jacobian(F, u),
+                ca.gradient(ell, x),
+                ca.hessian(ell, x)[0],
+                ca.jacobian(ca.gradient(ell, u), x),
+                ca.hessian(ell, u)[0],
+            ],
+        )
         lf = ca.dot(lam, F)
         second = ca.Function(
             "second",

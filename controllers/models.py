@@ -83,14 +83,23 @@ def car(dt: float, L: float = 0.335) -> Model:
     def input_matrix(x: ca.SX) -> ca.SX:
         th, ph = x[2], x[3]
         return ca.vertcat(
-            ca.horzcat(ca.cos(th), 0), ca.horzcat(ca.sin(th), 0),
-            ca.horzcat(ca.tan(ph) / L, 0), ca.horzcat(0, 1),
-        )  # fmt: skip
+            ca.horzcat(ca.cos(th), 0),
+            ca.horzcat(ca.sin(th), 0),
+            ca.horzcat(ca.tan(ph) / L, 0),
+            ca.horzcat(0, 1),
+        )
 
     return make_model(
-        "car", ("x", "y", "theta", "phi"), ("v", "omega"), dt, drift, input_matrix,
-        {"car": lambda x: x[0:2]}, {"L": L}, (2, 3),
-    )  # fmt: skip
+        "car",
+        ("x", "y", "theta", "phi"),
+        ("v", "omega"),
+        dt,
+        drift,
+        input_matrix,
+        {"car": lambda x: x[0:2]},
+        {"L": L},
+        (2, 3),
+    )
 
 
 def trailer_positions(x: ca.SX | np.ndarray, d1: float, d2: float) -> tuple:
@@ -109,21 +118,28 @@ def trailers(dt: float, L: float = 0.5, d1: float = 1.0, d2: float = 1.0) -> Mod
     def input_matrix(x: ca.SX) -> ca.SX:
         th, ph, t1, t2 = x[2], x[3], x[4], x[5]
         return ca.vertcat(
-            ca.horzcat(ca.cos(th), 0), ca.horzcat(ca.sin(th), 0),
-            ca.horzcat(ca.tan(ph) / L, 0), ca.horzcat(0, 1),
+            ca.horzcat(ca.cos(th), 0),
+            ca.horzcat(ca.sin(th), 0),
+            ca.horzcat(ca.tan(ph) / L, 0),
+            ca.horzcat(0, 1),
             ca.horzcat(ca.sin(th - t1) / d1, 0),
             ca.horzcat(ca.cos(th - t1) * ca.sin(t1 - t2) / d2, 0),
-        )  # fmt: skip
+        )
 
     def trailer(i: int) -> Callable[[ca.SX], ca.SX]:
         return lambda x: ca.vertcat(*trailer_positions(x, d1, d2)[i])
 
     return make_model(
-        "trailers", ("x", "y", "theta", "phi", "theta1", "theta2"), ("v", "omega"), dt,
-        drift, input_matrix,
+        "trailers",
+        ("x", "y", "theta", "phi", "theta1", "theta2"),
+        ("v", "omega"),
+        dt,
+        drift,
+        input_matrix,
         {"car": lambda x: x[0:2], "trailer1": trailer(0), "trailer2": trailer(1)},
-        {"L": L, "d1": d1, "d2": d2}, (2, 3, 4, 5),
-    )  # fmt: skip
+        {"L": L, "d1": d1, "d2": d2},
+        (2, 3, 4, 5),
+    )
 
 
 # The paper flies an AR.Drone in Gazebo (tum_simulator), whose URDF reuses hector_quadrotor's
@@ -193,9 +209,16 @@ def quadrotor(dt: float, **overrides: float) -> Model:
 
     states = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "wx", "wy", "wz")
     return make_model(
-        "quadrotor", states, ("thrust", "tau_x", "tau_y", "tau_z"), dt, drift, input_matrix,
-        {"body": lambda x: x[0:3]}, prm, (3, 4, 5),
-    )  # fmt: skip
+        "quadrotor",
+        states,
+        ("thrust", "tau_x", "tau_y", "tau_z"),
+        dt,
+        drift,
+        input_matrix,
+        {"body": lambda x: x[0:3]},
+        prm,
+        (3, 4, 5),
+    )
 
 
 BUILDERS: dict[str, Callable[..., Model]] = {

@@ -8,6 +8,7 @@ deterministic: the same seed gives the same trajectory bit for bit.
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -37,10 +38,8 @@ class PhysicsPlant:
             p.disconnect(self.client)
 
     def __del__(self) -> None:
-        try:
+        with contextlib.suppress(Exception):  # at interpreter shutdown pybullet may be gone already
             self.close()
-        except Exception:  # interpreter shutdown: pybullet may already be gone
-            pass
 
     def _build(self) -> None:
         c = self.client
@@ -51,8 +50,9 @@ class PhysicsPlant:
         p.changeDynamics(plane, -1, lateralFriction=self.world.friction, physicsClientId=c)
         self.obstacles = []
         for mesh in self.world.obstacle_meshes:
-            shape = p.createCollisionShape(p.GEOM_MESH, fileName=str(mesh), flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
-                                           physicsClientId=c)  # fmt: skip
+            shape = p.createCollisionShape(
+                p.GEOM_MESH, fileName=str(mesh), flags=p.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c
+            )
             visual = p.createVisualShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=c)
             self.obstacles.append(p.createMultiBody(0, shape, visual, physicsClientId=c))
         spec = self.vehicle_spec
@@ -73,8 +73,9 @@ class PhysicsPlant:
         u = np.asarray(u, dtype=float)
         if not np.all(np.isfinite(u)):
             raise ValueError(f"non-finite control {u}")
-        noisy = np.clip(u + self.eps * spec.noise_scale * self.rng.standard_normal(u.shape), spec.u_lower,
-                        spec.u_upper)  # fmt: skip
+        noisy = np.clip(
+            u + self.eps * spec.noise_scale * self.rng.standard_normal(u.shape), spec.u_lower, spec.u_upper
+        )
         dt = 1.0 / self.world.substep_hz
         for _ in range(self.substeps):
             self.vehicle.apply(noisy, dt)

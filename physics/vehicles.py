@@ -63,9 +63,12 @@ class GroundVehicle:
         self.L = spec.params["L"]
         x0 = spec.x0
         self.body = p.loadURDF(
-            str(spec.urdf), [x0[0], x0[1], WHEEL_RADIUS], p.getQuaternionFromEuler([0, 0, x0[2]]),
-            flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client,
-        )  # fmt: skip
+            str(spec.urdf),
+            [x0[0], x0[1], WHEEL_RADIUS],
+            p.getQuaternionFromEuler([0, 0, x0[2]]),
+            flags=p.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=client,
+        )
         self.joint = _joints(client, self.body)
         self.link = _links(client, self.body)
         for name, j in self.joint.items():
@@ -86,8 +89,14 @@ class GroundVehicle:
             j = self.joint[f"front_{side}_steer"]
             if reset:
                 p.resetJointState(self.body, j, angle, physicsClientId=self.client)
-            p.setJointMotorControl2(self.body, j, p.POSITION_CONTROL, targetPosition=angle, force=STEER_FORCE,
-                                    physicsClientId=self.client)  # fmt: skip
+            p.setJointMotorControl2(
+                self.body,
+                j,
+                p.POSITION_CONTROL,
+                targetPosition=angle,
+                force=STEER_FORCE,
+                physicsClientId=self.client,
+            )
 
     def apply(self, u: np.ndarray, dt: float) -> None:
         """One physics substep of the (speed, steering rate) command."""
@@ -97,8 +106,14 @@ class GroundVehicle:
         curvature = np.tan(self.steer) / self.L
         for side, sign in (("left", 1.0), ("right", -1.0)):
             wheel = v * (1 - sign * TRACK / 2 * curvature) / WHEEL_RADIUS
-            p.setJointMotorControl2(self.body, self.joint[f"rear_{side}_drive"], p.VELOCITY_CONTROL,
-                                    targetVelocity=wheel, force=DRIVE_TORQUE, physicsClientId=self.client)  # fmt: skip
+            p.setJointMotorControl2(
+                self.body,
+                self.joint[f"rear_{side}_drive"],
+                p.VELOCITY_CONTROL,
+                targetVelocity=wheel,
+                force=DRIVE_TORQUE,
+                physicsClientId=self.client,
+            )
 
     def _yaw(self, link: int) -> float:
         if link < 0:
@@ -109,8 +124,10 @@ class GroundVehicle:
 
     def state(self) -> np.ndarray:
         pos = base_frame_position(self.client, self.body)
-        left, right = (p.getJointState(self.body, self.joint[f"front_{s}_steer"], physicsClientId=self.client)[0]
-                       for s in ("left", "right"))  # fmt: skip
+        left, right = (
+            p.getJointState(self.body, self.joint[f"front_{s}_steer"], physicsClientId=self.client)[0]
+            for s in ("left", "right")
+        )
         phi = bicycle_angle(left, right)
         yaws = [self._yaw(-1)] + [
             self._yaw(self.link[f"trailer{i}"]) for i in (1, 2) if f"trailer{i}" in self.link
@@ -128,16 +145,26 @@ class Quadrotor:
         self.kf, self.km, self.arm, self.tau = q["kf"], q["km"], q["arm"], q["motor_tau"]
         self.kd = q["kd"]
         x0 = spec.x0
-        self.body = p.loadURDF(str(spec.urdf), x0[0:3], p.getQuaternionFromEuler(x0[3:6]),
-                               flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)  # fmt: skip
+        self.body = p.loadURDF(
+            str(spec.urdf),
+            x0[0:3],
+            p.getQuaternionFromEuler(x0[3:6]),
+            flags=p.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=client,
+        )
         p.resetBaseVelocity(self.body, x0[6:9], self._rotation(x0[3:6]) @ x0[9:12], physicsClientId=client)
         arm = self.arm
         self.rotors = np.array([[arm, 0, 0], [0, arm, 0], [-arm, 0, 0], [0, -arm, 0]])
         self.spin = np.array([1.0, -1.0, 1.0, -1.0])  # +1: counter-clockwise seen from above
         # wrench = mix @ ω²: rows thrust, τx, τy, τz
-        self.mix = np.vstack([
-            np.full(4, self.kf), self.kf * self.rotors[:, 1], -self.kf * self.rotors[:, 0], -self.km * self.spin,
-        ])  # fmt: skip
+        self.mix = np.vstack(
+            [
+                np.full(4, self.kf),
+                self.kf * self.rotors[:, 1],
+                -self.kf * self.rotors[:, 0],
+                -self.km * self.spin,
+            ]
+        )
         self.speeds = np.full(4, self.hover_speed() if x0[2] > 0.1 else 0.0)
         self._yaw = float(x0[5])
 
@@ -165,14 +192,22 @@ class Quadrotor:
         R = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
         thrusts = self.kf * self.speeds**2
         for r, f in zip(self.rotors, thrusts, strict=True):
-            p.applyExternalForce(self.body, -1, (R @ [0, 0, f]).tolist(), (np.array(pos) + R @ r).tolist(),
-                                 p.WORLD_FRAME, physicsClientId=self.client)  # fmt: skip
+            p.applyExternalForce(
+                self.body,
+                -1,
+                (R @ [0, 0, f]).tolist(),
+                (np.array(pos) + R @ r).tolist(),
+                p.WORLD_FRAME,
+                physicsClientId=self.client,
+            )
         yaw_torque = -self.km * np.dot(self.spin, self.speeds**2)
-        p.applyExternalTorque(self.body, -1, (R @ [0, 0, yaw_torque]).tolist(), p.WORLD_FRAME,
-                              physicsClientId=self.client)  # fmt: skip
+        p.applyExternalTorque(
+            self.body, -1, (R @ [0, 0, yaw_torque]).tolist(), p.WORLD_FRAME, physicsClientId=self.client
+        )
         vel = np.array(p.getBaseVelocity(self.body, physicsClientId=self.client)[0])
-        p.applyExternalForce(self.body, -1, (-self.kd * vel).tolist(), list(pos), p.WORLD_FRAME,
-                             physicsClientId=self.client)  # fmt: skip
+        p.applyExternalForce(
+            self.body, -1, (-self.kd * vel).tolist(), list(pos), p.WORLD_FRAME, physicsClientId=self.client
+        )
 
     def state(self) -> np.ndarray:
         pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)

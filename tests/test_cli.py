@@ -46,13 +46,36 @@ def test_mc_is_reproducible_for_a_seed(tmp_path: Path) -> None:
     runs = []
     for k in range(2):
         path = tmp_path / f"mc{k}.json"
-        out = tpfc("mc", "car-paper", "--method", "tpfc", "--eps", "0.05", "--runs", "10", "--seed", "3",
-                   "--json", str(path))  # fmt: skip
+        out = tpfc(
+            "mc",
+            "car-paper",
+            "--method",
+            "tpfc",
+            "--eps",
+            "0.05",
+            "--runs",
+            "10",
+            "--seed",
+            "3",
+            "--json",
+            str(path),
+        )
         assert out.returncode == 0, out.stderr
         runs.append(json.loads(path.read_text()))
         assert "cost mean" in out.stdout and "collision rate" in out.stdout and "goal rate" in out.stdout
-    keys = ("method", "eps", "runs", "cost_mean", "cost_median", "cost_std", "collision_rate",
-            "goal_rate", "replans_mean", "wall_time_s", "costs")  # fmt: skip
+    keys = (
+        "method",
+        "eps",
+        "runs",
+        "cost_mean",
+        "cost_median",
+        "cost_std",
+        "collision_rate",
+        "goal_rate",
+        "replans_mean",
+        "wall_time_s",
+        "costs",
+    )
     assert all(k in runs[0] for k in keys)
     assert runs[0]["costs"] == runs[1]["costs"] and len(runs[0]["costs"]) == 10
 

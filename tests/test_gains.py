@@ -71,11 +71,21 @@ def linear_quadratic_problem() -> Problem:
     Ac = np.block([[np.zeros((2, 2)), np.eye(2)], [np.zeros((2, 2)), -0.3 * np.eye(2)]])
     Bc = np.vstack([np.zeros((2, 2)), np.eye(2)])
     model = make_model(
-        "double-integrator", ("px", "py", "vx", "vy"), ("ax", "ay"), dt,
-        lambda x: ca.mtimes(ca.DM(Ac), x), lambda x: ca.DM(Bc), {"body": lambda x: x[0:2]},
-    )  # fmt: skip
-    cost = Cost(np.array([1.0, -2.0, 0, 0]), np.diag([3.0, 1.0, 0.5, 0.2]), np.diag([0.4, 0.7]),
-                np.diag([50.0, 40.0, 5.0, 5.0]), ())  # fmt: skip
+        "double-integrator",
+        ("px", "py", "vx", "vy"),
+        ("ax", "ay"),
+        dt,
+        lambda x: ca.mtimes(ca.DM(Ac), x),
+        lambda x: ca.DM(Bc),
+        {"body": lambda x: x[0:2]},
+    )
+    cost = Cost(
+        np.array([1.0, -2.0, 0, 0]),
+        np.diag([3.0, 1.0, 0.5, 0.2]),
+        np.diag([0.4, 0.7]),
+        np.diag([50.0, 40.0, 5.0, 5.0]),
+        (),
+    )
     return Problem(model, cost, 40, np.array([0.0, 0.0, 0.5, 0.0]), np.full(2, -1e3), np.full(2, 1e3), 0.1)
 
 

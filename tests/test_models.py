@@ -26,8 +26,14 @@ def test_trailers_follow_their_kinematics_and_hitch_points() -> None:
     m, L, d1, d2, dt = trailers(0.1, 0.5, 1.0, 1.5), 0.5, 1.0, 1.5, 0.1
     x, u = RNG.uniform(-1, 1, 6), RNG.uniform(-1, 1, 2)
     th, ph, t1, t2 = x[2:]
-    rate = [u[0] * np.cos(th), u[0] * np.sin(th), u[0] * np.tan(ph) / L, u[1],
-            u[0] / d1 * np.sin(th - t1), u[0] / d2 * np.cos(th - t1) * np.sin(t1 - t2)]  # fmt: skip
+    rate = [
+        u[0] * np.cos(th),
+        u[0] * np.sin(th),
+        u[0] * np.tan(ph) / L,
+        u[1],
+        u[0] / d1 * np.sin(th - t1),
+        u[0] / d2 * np.cos(th - t1) * np.sin(t1 - t2),
+    ]
     np.testing.assert_allclose(euler_step(m, x, u), x + dt * np.array(rate), rtol=1e-12)
     p1 = np.asarray(m.points["trailer1"](x)).ravel()
     p2 = np.asarray(m.points["trailer2"](x)).ravel()

@@ -14,8 +14,13 @@ from tests.conftest import planned
 def fresh(name: str, method: str = "tpfc", threshold: float | None = None) -> TPFC:
     """A policy sharing the cached nominal, with its own per-episode state."""
     base = planned(name, method)
-    policy = TPFC(base.problem, base.guess, base.variant, base.threshold if threshold is None else threshold,
-                  base.planner)  # fmt: skip
+    policy = TPFC(
+        base.problem,
+        base.guess,
+        base.variant,
+        base.threshold if threshold is None else threshold,
+        base.planner,
+    )
     policy.nominal, policy.gains = base.nominal, base.gains
     return policy
 

@@ -78,13 +78,16 @@ def broken(tmp_path: Path):
         (lambda r: r["problem"].update(u_lower=[1.0, -1.3]), "problem.u_lower", "below u_upper"),
         (lambda r: r["problem"].update(goal=[0.8, 1.3, 0.0, 0.0]), "problem.goal", "inside an obstacle"),
         (lambda r: r["obstacles"][0].update(E=[[1, 2], [2, 1]]), "obstacles[0].E", "positive definite"),
-        (lambda r: r["obstacles"][0].update(collision_mesh="nope.stl"), "obstacles[0].collision_mesh",
-         "does not exist"),
+        (
+            lambda r: r["obstacles"][0].update(collision_mesh="nope.stl"),
+            "obstacles[0].collision_mesh",
+            "does not exist",
+        ),
         (lambda r: r["model"].update(params={"wheelbase": 1.0}), "model.params", "unknown ['wheelbase']"),
         (lambda r: r["model"].update(name="boat"), "model.name", "expected one of"),
         (lambda r: r["obstacles"][0].pop("E"), "obstacles.0", "either `mesh` or both"),
     ],
-)  # fmt: skip
+)
 def test_bad_scenarios_name_file_field_and_expectation(broken, edit, field: str, expected: str) -> None:
     path = broken("car-paper", edit)
     with pytest.raises(ScenarioError) as info:

@@ -19,12 +19,19 @@ STEER_LIMIT = 0.7  # rad, the scenarios' soft steering limit
 
 
 def box_inertia(m: float, x: float, y: float, z: float) -> str:
-    return (f'<inertia ixx="{m * (y * y + z * z) / 12:.6g}" iyy="{m * (x * x + z * z) / 12:.6g}" '
-            f'izz="{m * (x * x + y * y) / 12:.6g}" ixy="0" ixz="0" iyz="0"/>')  # fmt: skip
+    return (
+        f'<inertia ixx="{m * (y * y + z * z) / 12:.6g}" iyy="{m * (x * x + z * z) / 12:.6g}" '
+        f'izz="{m * (x * x + y * y) / 12:.6g}" ixy="0" ixz="0" iyz="0"/>'
+    )
 
 
-def link_box(name: str, mass: float, size: tuple[float, float, float], xyz: tuple[float, float, float],
-             rgba: str = "0.2 0.4 0.8 1") -> str:  # fmt: skip
+def link_box(
+    name: str,
+    mass: float,
+    size: tuple[float, float, float],
+    xyz: tuple[float, float, float],
+    rgba: str = "0.2 0.4 0.8 1",
+) -> str:
     s = " ".join(f"{v:.6g}" for v in size)
     o = " ".join(f"{v:.6g}" for v in xyz)
     return f"""  <link name="{name}">
@@ -32,7 +39,7 @@ def link_box(name: str, mass: float, size: tuple[float, float, float], xyz: tupl
     <visual><origin xyz="{o}"/><geometry><box size="{s}"/></geometry><material name="{name}_m"><color rgba="{rgba}"/></material></visual>
     <collision><origin xyz="{o}"/><geometry><box size="{s}"/></geometry></collision>
   </link>
-"""  # noqa: E501
+"""
 
 
 def wheel_link(name: str, mass: float = 0.1) -> str:
@@ -42,11 +49,18 @@ def wheel_link(name: str, mass: float = 0.1) -> str:
     <visual><origin rpy="1.5708 0 0"/><geometry><cylinder radius="{WHEEL_R}" length="{WHEEL_W}"/></geometry><material name="{name}_m"><color rgba="0.1 0.1 0.1 1"/></material></visual>
     <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="{WHEEL_R}" length="{WHEEL_W}"/></geometry></collision>
   </link>
-"""  # noqa: E501
+"""
 
 
-def joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, float, float],
-          axis: str = "0 1 0", limit: str = "") -> str:  # fmt: skip
+def joint(
+    name: str,
+    kind: str,
+    parent: str,
+    child: str,
+    xyz: tuple[float, float, float],
+    axis: str = "0 1 0",
+    limit: str = "",
+) -> str:
     o = " ".join(f"{v:.6g}" for v in xyz)
     return f"""  <joint name="{name}" type="{kind}">
     <parent link="{parent}"/><child link="{child}"/><origin xyz="{o}"/><axis xyz="{axis}"/>{limit}
@@ -61,12 +75,24 @@ def car_body(L: float, mass: float = 3.5) -> str:
         parts.append(wheel_link(f"rear_{side}_wheel"))
         parts.append(joint(f"rear_{side}_drive", "continuous", "chassis", f"rear_{side}_wheel", (0, y, 0)))
         parts.append(link_box(f"front_{side}_knuckle", 0.05, (0.02, 0.02, 0.02), (0, 0, 0)))
-        parts.append(joint(f"front_{side}_steer", "revolute", "chassis", f"front_{side}_knuckle", (L, y, 0),
-                           "0 0 1", f'<limit lower="{-STEER_LIMIT - 0.3}" upper="{STEER_LIMIT + 0.3}" '
-                           'effort="20" velocity="10"/>'))  # fmt: skip
+        parts.append(
+            joint(
+                f"front_{side}_steer",
+                "revolute",
+                "chassis",
+                f"front_{side}_knuckle",
+                (L, y, 0),
+                "0 0 1",
+                f'<limit lower="{-STEER_LIMIT - 0.3}" upper="{STEER_LIMIT + 0.3}" '
+                'effort="20" velocity="10"/>',
+            )
+        )
         parts.append(wheel_link(f"front_{side}_wheel"))
-        parts.append(joint(f"front_{side}_roll", "continuous", f"front_{side}_knuckle", f"front_{side}_wheel",
-                           (0, 0, 0)))  # fmt: skip
+        parts.append(
+            joint(
+                f"front_{side}_roll", "continuous", f"front_{side}_knuckle", f"front_{side}_wheel", (0, 0, 0)
+            )
+        )
     return "".join(parts)
 
 
@@ -99,7 +125,7 @@ def quadrotor() -> str:
     <inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><geometry><cylinder radius="0.1" length="0.01"/></geometry><material name="rotor{i}_m"><color rgba="0.9 0.2 0.2 0.6"/></material></visual>
   </link>
-""")  # noqa: E501
+""")
         parts.append(joint(f"rotor{i}_mount", "fixed", "body", f"rotor{i}", (x, y, 0.03)))
     return "".join(parts)
 
