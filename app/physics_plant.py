@@ -7,6 +7,7 @@ PyBullet episode as a batch of one, and reports collisions from contact points.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -34,7 +35,7 @@ def physics_specs(sc: Scenario, friction: float | None = None) -> tuple[VehicleS
     )
     world = WorldSpec(obstacle_meshes=tuple(sc.summary_meshes()))
     if friction is not None:
-        world = WorldSpec(world.obstacle_meshes, friction, world.substep_hz)
+        world = replace(world, friction=friction)
     if pb.model.name != "quadrotor" and not world.obstacle_meshes and pb.cost.barriers:
         raise ScenarioError(f"{sc.path}: obstacles have no mesh, so the physics world would have none")
     return vehicle, world

@@ -46,13 +46,13 @@ class PhysicsPlant:
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setTimeStep(1.0 / self.world.substep_hz, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=self.world.solver_iterations, physicsClientId=c)
         plane = p.loadURDF(str(Path(pybullet_data.getDataPath()) / "plane.urdf"), physicsClientId=c)
         p.changeDynamics(plane, -1, lateralFriction=self.world.friction, physicsClientId=c)
         self.obstacles = []
         for mesh in self.world.obstacle_meshes:
-            shape = p.createCollisionShape(
-                p.GEOM_MESH, fileName=str(mesh), flags=p.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c
-            )
+            # the convex hull, as the planner's collision check uses: also far cheaper than a trimesh
+            shape = p.createCollisionShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=c)
             visual = p.createVisualShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=c)
             self.obstacles.append(p.createMultiBody(0, shape, visual, physicsClientId=c))
         spec = self.vehicle_spec

@@ -12,6 +12,7 @@ import numpy as np
 
 DEFAULT_FRICTION = 0.9  # the paper's contact friction μ
 DEFAULT_SUBSTEP_HZ = 240.0
+DEFAULT_SOLVER_ITERATIONS = 20  # Bullet's default is 50; 20 tracks as well here and runs faster
 
 
 @dataclass(frozen=True)
@@ -39,3 +40,4 @@ class WorldSpec:
     obstacle_meshes: tuple[Path, ...] = ()
     friction: float = DEFAULT_FRICTION
     substep_hz: float = DEFAULT_SUBSTEP_HZ
+    solver_iterations: int = DEFAULT_SOLVER_ITERATIONS

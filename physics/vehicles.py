@@ -16,7 +16,7 @@ from physics.spec import VehicleSpec
 
 WHEEL_RADIUS = 0.05  # matches assets/urdf/generate.py
 TRACK = 0.24
-STEER_LIMIT = 0.7
+STEER_LIMIT = 0.8  # rad, mechanical stop; the scenarios keep φ within a soft 0.7
 DRIVE_TORQUE = 2.0  # N m per rear wheel
 STEER_FORCE = 20.0
 ROTOR_MAX = 1200.0  # rad/s
