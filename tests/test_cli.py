@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 
 def tpfc(*args: str) -> subprocess.CompletedProcess[str]:
@@ -90,3 +91,32 @@ def test_errors_are_one_line_on_stderr_with_a_non_zero_exit(tmp_path: Path) -> N
     assert out.returncode == 1 and str(bad) in out.stderr and out.stderr.strip().count("\n") == 0
     out = tpfc("mc", "car-paper", "--eps", "0.1", "--runs", "0")
     assert out.returncode == 2 and "--runs" in out.stderr
+
+
+# Scenario tests: one closed-loop episode on PyBullet per vehicle, at a stated noise level.
+PHYSICS_RUNS = [("car", "0.1"), ("trailers", "0.05"), ("quadrotor", "0.05")]
+
+
+@pytest.mark.parametrize(("name", "eps"), PHYSICS_RUNS)
+def test_run_on_physics_reaches_the_goal_without_collision(tmp_path: Path, name: str, eps: str) -> None:
+    out = tpfc(
+        "run",
+        name,
+        "--plant",
+        "physics",
+        "--eps",
+        eps,
+        "--json",
+        str(tmp_path / "r.json"),
+        "--out",
+        str(tmp_path / "out"),
+    )
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "r.json").read_text())
+    assert summary["plant"] == "physics" and summary["runs"] == 1
+    assert summary["reached_goal"] is True and summary["collisions"] == 0, summary
+    assert isinstance(summary["replans"], int)
+    assert "replans" in out.stdout and (tmp_path / "out" / "run.png").is_file()
+    assert np.shape(json.loads((tmp_path / "out" / "run.json").read_text())["x"])[1] == len(
+        summary["final_state"]
+    )
