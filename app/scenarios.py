@@ -84,12 +84,24 @@ class StateLimitSection(Strict):
     gamma: Positive = 1.0
 
 
+class TLQRSection(Strict):
+    """T-LQR's own weights, tuned apart from the nominal's cost (diagonals or full matrices)."""
+
+    Q: Weight
+    Q_f: Weight
+    R: Weight
+
+
+class ILQGSection(Strict):
+    max_iter: Annotated[int, Field(ge=1)] = 500
+
+
 class ReplanSection(Strict):
     threshold: Positive = 0.1  # cost fraction, see controllers.tpfc
 
 
 class GuessSection(Strict):
-    clearance: Positive = 1.0  # RRT keeps ellipsoid level ≥ this
+    max_barrier: Positive = 1.0  # the RRT keeps every barrier term at most this (1: outside, Γ = 1)
     seed: int = 0
     max_nodes: Annotated[int, Field(ge=10)] = 10_000
 
@@ -103,6 +115,8 @@ class ScenarioFile(Strict):
     obstacles: list[ObstacleSection] = []
     state_limits: list[StateLimitSection] = []
     replan: ReplanSection = ReplanSection()
+    tlqr: TLQRSection | None = None
+    ilqg: ILQGSection = ILQGSection()
     guess: GuessSection = GuessSection()
 
 
@@ -131,6 +145,16 @@ class Scenario:
     def problem(self) -> Problem:
         try:
             return self._build()
+        except ValueError as err:
+            raise ScenarioError(f"{self.path}: {err}") from err
+
+    def tlqr_weights(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Q, Q_f, R) of the [tlqr] section."""
+        t, n, m = self.spec.tlqr, self.problem.model.nx, self.problem.model.nu
+        if t is None:
+            raise ScenarioError(f"{self.path}: method tlqr needs a [tlqr] section with Q, Q_f and R")
+        try:
+            return _matrix(t.Q, n, "tlqr.Q"), _matrix(t.Q_f, n, "tlqr.Q_f"), _matrix(t.R, m, "tlqr.R")
         except ValueError as err:
             raise ScenarioError(f"{self.path}: {err}") from err
 

@@ -22,7 +22,8 @@ from controllers.problem import Problem
 
 Variant = Literal["paper", "active-set"]
 VARIANTS: tuple[Variant, ...] = ("paper", "active-set")
-ACTIVE_TOL = 1e-6  # a control within this fraction of its range from a bound counts as active
+ACTIVE_TOL = 1e-4  # a control within this fraction of its range from a bound counts as active (Ipopt stops
+# an interior-point iterate ~1e-5 inside a strongly active bound)
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,7 @@ class GainComputer:
                 ca.hessian(ell, x)[0],
                 ca.jacobian(ca.gradient(ell, u), x),
                 ca.hessian(ell, u)[0],
+                ca.gradient(ell, u),
             ],
         )
         lf = ca.dot(lam, F)
@@ -73,7 +75,7 @@ class GainComputer:
         term = problem.terminal(x)
         self._first = first.map(N)
         self._second = second.map(N)
-        self._terminal = ca.Function("term_d", [x], [ca.gradient(term, x), ca.hessian(term, x)[0]])
+        self.terminal_derivatives = ca.Function("term_d", [x], [ca.gradient(term, x), ca.hessian(term, x)[0]])
         self._shape = (N, n, m)
 
     @staticmethod
@@ -82,17 +84,21 @@ class GainComputer:
         a = np.asarray(stacked)
         return a.reshape(rows, N, -1).transpose(1, 0, 2)
 
+    def expand(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
+        """A, B, L_x, L_xx, L_ux, L_uu, L_u at every node of (x (N+1, n), u (N, m)), each (N, ·, ·)."""
+        N, n, m = self._shape
+        rows = (n, n, n, n, m, m, m)
+        return tuple(self._blocks(o, r, N) for o, r in zip(self._first(x[:N].T, u.T), rows, strict=True))
+
     def compute(self, x: np.ndarray, u: np.ndarray, variant: Variant = "paper", t0: int = 0) -> Gains:
         """Gains about the nominal (x (N+1, n), u (N, m)) for t = t0..N−1."""
         if variant not in VARIANTS:
             raise ValueError(f"unknown gain variant {variant!r}; expected one of {VARIANTS}")
         pb = self.problem
         N, n, m = self._shape
-        A, B, Lx, Lxx, Lux, Luu = (
-            self._blocks(o, r, N) for o, r in zip(self._first(x[:N].T, u.T), (n, n, n, n, m, m), strict=True)
-        )
+        A, B, Lx, Lxx, Lux, Luu, _ = self.expand(x, u)
         Lx = Lx[:, :, 0]
-        gN, PN = (np.asarray(o) for o in self._terminal(x[N]))
+        gN, PN = (np.asarray(o) for o in self.terminal_derivatives(x[N]))
         G = np.zeros((N + 1, n))
         G[N] = gN.ravel()
         for t in range(N - 1, t0 - 1, -1):

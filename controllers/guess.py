@@ -21,20 +21,20 @@ class GuessError(RuntimeError):
 
 
 def initial_guess(
-    problem: Problem, seed: int = 0, clearance: float = 1.0, max_nodes: int = 10_000
+    problem: Problem, seed: int = 0, max_barrier: float = 1.0, max_nodes: int = 10_000
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(x (N+1, n), u (N, m)) to start Ipopt from; the RRT keeps ellipsoid levels ≥ clearance."""
+    """(x (N+1, n), u (N, m)) to start Ipopt from; the RRT keeps every barrier ≤ max_barrier."""
     if problem.model.point_dim != 2:
         return detour_line(problem)
     try:  # driving forward gives the natural homotopy; allow reversing only where it must
-        return resample(problem, *kinodynamic_rrt(problem, seed, clearance, False, max_nodes))
+        return resample(problem, *kinodynamic_rrt(problem, seed, max_barrier, False, max_nodes))
     except GuessError:
-        return resample(problem, *kinodynamic_rrt(problem, seed, clearance, True, max_nodes))
+        return resample(problem, *kinodynamic_rrt(problem, seed, max_barrier, True, max_nodes))
 
 
-def _clear(problem: Problem, X: np.ndarray, clearance: float) -> np.ndarray:
+def _clear(problem: Problem, X: np.ndarray, max_barrier: float) -> np.ndarray:
     """Batch validity of states (..., n): clear of every ellipsoid, inside the state bounds."""
-    ok = ~problem.within_levels(X, clearance)
+    ok = ~problem.barrier_exceeds(X, max_barrier)
     for lim in problem.cost.limits:
         ok &= lim.level(np.moveaxis(X, -1, 0)) < 1.0
     if problem.model.name == "trailers":
@@ -45,7 +45,7 @@ def _clear(problem: Problem, X: np.ndarray, clearance: float) -> np.ndarray:
 def kinodynamic_rrt(
     problem: Problem,
     seed: int = 0,
-    clearance: float = 1.0,
+    max_barrier: float = 1.0,
     reverse: bool = True,
     max_nodes: int = 10_000,
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -55,8 +55,9 @@ def kinodynamic_rrt(
     x0, goal = problem.x0, problem.cost.goal
     lo = np.minimum(x0[:2], goal[:2]) - 1.5
     hi = np.maximum(x0[:2], goal[:2]) + 1.5
-    speeds = np.repeat([problem.u_upper[0], problem.u_lower[0]], 7)
-    fan = np.column_stack([speeds, np.tile(np.linspace(problem.u_lower[1], problem.u_upper[1], 7), 2)])
+    speeds = [problem.u_upper[0], problem.u_lower[0]] if reverse else [problem.u_upper[0]]
+    steer = np.linspace(problem.u_lower[1], problem.u_upper[1], 7)
+    fan = np.column_stack([np.repeat(speeds, len(steer)), np.tile(steer, len(speeds))])
     nodes = np.zeros((max_nodes, n))
     parent = np.full(max_nodes, -1)
     edge_u = np.zeros((max_nodes, m))
@@ -69,7 +70,7 @@ def kinodynamic_rrt(
         for _ in range(RRT_STEPS_PER_EDGE):
             path.append(problem.step(path[-1], fan))
         X = path[-1]
-        ok = _clear(problem, np.stack(path[1:]), clearance).all(axis=0)
+        ok = _clear(problem, np.stack(path[1:]), max_barrier).all(axis=0)
         if not ok.any():
             continue
         dist = np.where(ok, np.sum((X[:, :2] - target) ** 2, axis=1), np.inf)
@@ -79,8 +80,8 @@ def kinodynamic_rrt(
         if np.linalg.norm(X[best, :2] - goal[:2]) < radius:
             return _trace(problem, nodes, parent, edge_u, count - 1)
     raise GuessError(
-        f"RRT found no path to the goal in {max_nodes} nodes at clearance {clearance} "
-        "(ellipsoid level); a smaller [guess] clearance lets it pass closer to the obstacles"
+        f"RRT found no path to the goal in {max_nodes} nodes keeping barriers below {max_barrier}; "
+        "a larger [guess] max_barrier lets it pass closer to the obstacles"
     )
 
 

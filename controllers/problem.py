@@ -69,12 +69,12 @@ class Problem:
             hit |= b.collides(pos[b.point])
         return hit
 
-    def within_levels(self, X: np.ndarray, level: float) -> np.ndarray:
-        """True where a guarded point has ellipsoid level below `level` (clearance tests)."""
+    def barrier_exceeds(self, X: np.ndarray, limit: float) -> np.ndarray:
+        """True where some barrier Γ exp(ρ (1 − level)) is above `limit` (the RRT's clearance)."""
         pos = self.point_positions(X)
         hit = np.zeros(X.shape[:-1], dtype=bool)
         for b in self.cost.barriers:
-            hit |= b.ellipsoid.level(pos[b.point]) < level
+            hit |= b.ellipsoid.level(pos[b.point]) < 1.0 - np.log(limit / b.gamma) / b.rho
         return hit
 
     def goal_distance(self, X: np.ndarray) -> np.ndarray:

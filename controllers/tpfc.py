@@ -43,8 +43,12 @@ class TPFC:
         self.nominal = self.planner.solve(x0, guess=self.guess)
         self.plan_time_s = time.perf_counter() - start
         start = time.perf_counter()
-        self.gains = self.gain_computer.compute(self.nominal.x, self.nominal.u, self.variant)
+        self.gains = self.feedback(self.nominal, t0=0)
         self.gain_time_s = time.perf_counter() - start
+
+    def feedback(self, plan: Plan, t0: int) -> Gains:
+        """Gains about a plan from t0 on (T-PFC's decoupled gains; baselines override K)."""
+        return self.gain_computer.compute(plan.x, plan.u, self.variant, t0=t0)
 
     def start(self, episodes: int) -> None:
         if self.nominal is None or self.gains is None:
@@ -78,7 +82,7 @@ class TPFC:
             return
         finally:
             self.replan_time_s += time.perf_counter() - start
-        g = self.gain_computer.compute(plan.x, plan.u, self.variant, t0=t)
+        g = self.feedback(plan, t0=t)
         self._plans[i] = plan
         self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], g.K[t:]
         self._G[i, t:], self._P[i, t:], self._V[i, t:] = g.G[t:], g.P[t:], g.cost_to_go[t:]

@@ -50,7 +50,7 @@ def test_warm_start_needs_fewer_iterations_than_a_cold_start_from_the_same_state
 
 def test_solver_failure_is_an_error_carrying_ipopts_status() -> None:
     pb = scenario("car-paper").problem
-    guess = initial_guess(pb, seed=1, clearance=0.3)
+    guess = initial_guess(pb, seed=5, max_barrier=2000.0)
     with pytest.raises(PlanningError, match="Maximum_Iterations_Exceeded") as info:
         Planner(pb, {"max_iter": 3}).solve(pb.x0, guess=guess)
     assert info.value.status == "Maximum_Iterations_Exceeded"

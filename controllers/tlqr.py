@@ -1,0 +1,55 @@
+"""T-LQR (the paper's first baseline): time-varying LQR about the same optimal nominal.
+
+Its weights Q, Q_f, R are tuned apart from the nominal's cost (the authors' code used
+Q = I, Q_f = 25 I, R = diag(0.5, 1) for the car). Only the feedback K differs from T-PFC: the
+nominal, the clipping and the cost-fraction replanning rule (with T-PFC's cost-to-go
+expansion, which predicts the cost the episode is charged) are shared, so a comparison
+isolates the gains.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from controllers.gains import Gains
+from controllers.planner import Plan, Planner
+from controllers.problem import Problem
+from controllers.tpfc import TPFC
+
+
+def lqr_gains(
+    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, Qf: np.ndarray, t0: int = 0
+) -> np.ndarray:
+    """Finite-horizon discrete Riccati recursion on (A_t, B_t), t ≥ t0: K (N, m, n), zeros before t0."""
+    N, n, m = A.shape[0], A.shape[1], B.shape[2]
+    K = np.zeros((N, m, n))
+    P = Qf
+    for t in range(N - 1, t0 - 1, -1):
+        BtP = B[t].T @ P
+        K[t] = -np.linalg.solve(R + BtP @ B[t], BtP @ A[t])
+        Acl = A[t] + B[t] @ K[t]
+        P = Q + K[t].T @ R @ K[t] + Acl.T @ P @ Acl
+    return K
+
+
+class TLQR(TPFC):
+    """T-PFC's nominal with LQR feedback of separately tuned weights."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        guess: tuple[np.ndarray, np.ndarray],
+        weights: tuple[np.ndarray, np.ndarray, np.ndarray],
+        threshold: float = 0.1,
+        planner: Planner | None = None,
+    ) -> None:
+        super().__init__(problem, guess, "paper", threshold, planner)
+        self.name = "tlqr"
+        self.Q, self.Qf, self.R = weights
+
+    def feedback(self, plan: Plan, t0: int) -> Gains:
+        gains = super().feedback(plan, t0)
+        A, B = self.gain_computer.expand(plan.x, plan.u)[:2]
+        return replace(gains, K=lqr_gains(A, B, self.Q, self.R, self.Qf, t0))

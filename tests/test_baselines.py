@@ -1,0 +1,70 @@
+"""The baselines: iLQG on known optima, T-LQR's Riccati gains, NMPC without noise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.model_plant import ModelPlant
+from app.runner import run_episodes
+from controllers.gains import GainComputer
+from controllers.ilqg import ILQG, box_qp
+from controllers.nmpc import NMPC
+from controllers.planner import Planner
+from controllers.tlqr import TLQR
+from tests.conftest import planned, scenario
+from tests.test_gains import linear_quadratic_problem
+
+
+def test_ilqg_reaches_the_lq_optimum_and_its_gain_is_lqrs() -> None:
+    pb = linear_quadratic_problem()
+    plan = Planner(pb).solve(pb.x0)
+    result = ILQG(pb).solve(pb.x0, (np.zeros((pb.N + 1, 4)), np.zeros((pb.N, 2))))
+    assert result.converged
+    assert result.cost == pytest.approx(plan.cost, rel=1e-9)
+    np.testing.assert_allclose(result.u, plan.u, atol=1e-6)
+    lqr = GainComputer(pb).compute(plan.x, plan.u).K  # = finite-horizon LQR (test_gains)
+    np.testing.assert_allclose(result.K, lqr, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["quadrotor", "trailers-paper"])
+def test_ilqg_from_the_rrt_guess_converges_to_ipopts_optimum(name: str) -> None:
+    pb, policy = scenario(name).problem, planned(name)
+    result = ILQG(pb, max_iter=300).solve(pb.x0, policy.guess)
+    assert result.converged, result.reason
+    assert result.cost == pytest.approx(policy.nominal.cost, rel=1e-3)
+
+
+def test_box_qp_solves_a_bound_constrained_quadratic() -> None:
+    H, g = np.array([[2.0, 0.5], [0.5, 1.0]]), np.array([-4.0, 1.0])
+    x, free = box_qp(H, g, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), np.zeros(2))
+    # unconstrained optimum (2.43, -2.21) is outside: both bounds bind, x = (1, -1)
+    np.testing.assert_allclose(x, [1.0, -1.0])
+    assert not free.any()
+    x, free = box_qp(H, np.array([-1.0, 0.0]), -np.ones(2) * 5, np.ones(2) * 5, np.zeros(2))
+    np.testing.assert_allclose(x, np.linalg.solve(H, [1.0, 0.0]), atol=1e-10)
+    assert free.all()
+
+
+def test_tlqr_gains_are_riccati_gains_of_its_own_weights() -> None:
+    pb = linear_quadratic_problem()
+    same = (2 * pb.cost.W_x, 2 * pb.cost.W_f, 2 * pb.cost.W_u)
+    policy = TLQR(pb, (np.zeros((pb.N + 1, 4)), np.zeros((pb.N, 2))), same)
+    policy.plan(pb.x0)
+    # with the nominal's own (Hessian) weights on an LQ problem, T-LQR is T-PFC
+    tpfc = GainComputer(pb).compute(policy.nominal.x, policy.nominal.u).K
+    np.testing.assert_allclose(policy.gains.K, tpfc, atol=1e-9)
+    other = TLQR(pb, policy.guess, (np.eye(4), 25 * np.eye(4), np.diag([0.5, 1.0])))
+    other.plan(pb.x0)
+    assert np.abs(other.gains.K - tpfc).max() > 0.1
+
+
+def test_nmpc_without_noise_reproduces_the_nominal() -> None:
+    base = planned("trailers-paper")
+    pb = base.problem
+    nmpc = NMPC(pb, base.guess, base.planner)
+    nmpc.nominal = base.nominal
+    batch = run_episodes(pb, nmpc, ModelPlant(pb, 0.0), range(1))
+    np.testing.assert_allclose(batch.x[0], base.nominal.x, atol=1e-4)
+    assert batch.cost[0] == pytest.approx(base.nominal.cost, rel=1e-5)
+    assert nmpc.failures.sum() == 0 and nmpc.replans[0] == pb.N - 1
