@@ -26,7 +26,8 @@ def bench(sc: Scenario, methods: list[str], runs: int, eps: float, seed: int) ->
     for method in methods:
         start = time.perf_counter()
         policy = make_policy(sc, method, guess)
-        policy.planner._cold  # noqa: B018 - compile now, so plan_s is the solve alone
+        if policy.name != "ilqg":
+            policy.planner._cold  # noqa: B018 - compile now, so plan_s is the solve alone
         build_s = time.perf_counter() - start
         policy.plan(pb.x0)
         single = run_episodes(pb, policy, ModelPlant(pb, eps, seed), [0])
@@ -57,4 +58,8 @@ def bench(sc: Scenario, methods: list[str], runs: int, eps: float, seed: int) ->
             f"{r['gain_s'] * 1e3:9.2f} {r['online_per_step_s'] * 1e3:15.4f} {r['mc_s']:9.2f} "
             f"{r['cost_mean']:11.6g} {r['replans_mean']:8.2f}"
         )
+    if "nmpc" in rows and "tpfc" in rows:
+        ratio = rows["nmpc"]["total_s"] / rows["tpfc"]["total_s"]
+        out["nmpc_over_tpfc_total"] = ratio
+        print(f"NMPC / T-PFC total time: {ratio:.1f}x")
     return out

@@ -138,6 +138,52 @@ def cmd_run(args: argparse.Namespace) -> None:
     _write_json(args.out / "run.json", summary | {"x": batch.x[0], "u": batch.u[0]})
 
 
+def cmd_sweep(args: argparse.Namespace) -> None:
+    from app.figures import fingerprint, write_figures
+    from app.sweep import parse_grid, sweep
+
+    sc = load_scenario(args.scenario)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    grid = parse_grid(args.eps)
+    start = time.perf_counter()
+    try:
+        progress = sys.stderr.isatty()
+        store = sweep(
+            args.scenario,
+            methods,
+            grid,
+            args.runs,
+            args.store,
+            args.seed,
+            args.workers,
+            args.cluster,
+            progress,
+        )
+    except KeyboardInterrupt:
+        from app.store import Store
+
+        done = Store(args.store).count()
+        print(
+            f"tpfc: interrupted; {done} episodes are stored in {args.store}: rerun to resume", file=sys.stderr
+        )
+        raise
+    print(
+        f"{sc.name}: {store.count()} episodes in {args.store} ({time.perf_counter() - start:.1f} s this run)"
+    )
+    print(f"{'method':12s} {'eps':>6s} {'runs':>5s} {'cost mean':>12s} {'median':>12s} {'std':>10s} "
+          f"{'collision':>9s} {'goal':>6s} {'replans':>8s}")  # fmt: skip
+    for method, eps, runs, mean, median, std, coll, goal, replans in store.table(sc.name):
+        print(f"{method:12s} {eps:6.3f} {runs:5d} {mean:12.6g} {median:12.6g} {std:10.4g} {coll:9.3f} "
+              f"{goal:6.3f} {replans:8.2f}")  # fmt: skip
+    if "nmpc" in methods:
+        for method, (_, _, slope) in fingerprint(store, sc.name).items():
+            print(f"|J_{method} − J_nmpc| ~ ε^{slope:.2f}")
+    if args.plots:
+        for path in write_figures(store, sc, args.plots):
+            print(f"wrote {path}")
+    store.close()
+
+
 def cmd_bench(args: argparse.Namespace) -> None:
     from app.bench import bench
 
@@ -189,10 +235,22 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=Path, default=Path("out"), help="directory for run.png and run.json")
     s.set_defaults(func=cmd_run)
 
+    s = sub.add_parser("sweep", help="methods × noise grid × runs into a resumable SQLite store")
+    s.add_argument("scenario")
+    s.add_argument("--methods", required=True, help=f"comma list of {', '.join(METHODS)}")
+    s.add_argument("--eps", required=True, help="LO:HI:STEP (inclusive) or a comma list")
+    s.add_argument("--runs", type=int, required=True)
+    s.add_argument("--store", type=Path, required=True, help="SQLite file; rerunning resumes it")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--workers", type=int, help="processes (default: one per core)")
+    s.add_argument("--cluster", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
+    s.add_argument("--plots", type=Path, help="directory for the figures (PNG and PDF)")
+    s.set_defaults(func=cmd_sweep)
+
     s = sub.add_parser("bench", help="time planning, gains and online control per method")
     s.add_argument("scenario")
-    s.add_argument("--methods", default=",".join(METHODS))
-    s.add_argument("--runs", type=int, default=100)
+    s.add_argument("--methods", default="tpfc,tpfc-active,tlqr,ilqg,nmpc")
+    s.add_argument("--runs", type=int, default=20, help="model episodes per method for the mean cost")
     s.add_argument("--eps", type=float, default=0.05)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--json", type=Path)

@@ -147,7 +147,7 @@ class ILQG:
         lam, dlam = 1.0, 1.0
         K = np.zeros((pb.N, pb.model.nu, pb.model.nx))
         reason, converged, it = "max_iter", False, 0
-        for it in range(1, self.max_iter + 1):
+        for it in range(1, self.max_iter + 1):  # noqa: B007 - the count is reported after the loop
             back = None
             while back is None:
                 back = self._backward(x, u, lam)

@@ -32,11 +32,18 @@ class TPFC:
     ) -> None:
         self.problem, self.guess, self.variant, self.threshold = problem, guess, variant, threshold
         self.name = "tpfc" if variant == "paper" else "tpfc-active"
-        self.planner = planner or Planner(problem)
+        self._planner = planner
         self.gain_computer = GainComputer(problem)
         self.nominal: Plan | None = None
         self.gains: Gains | None = None
         self.plan_time_s = self.gain_time_s = self.replan_time_s = 0.0
+
+    @property
+    def planner(self) -> Planner:
+        """The NLP solver, built on first use (iLQG's policy never needs one)."""
+        if self._planner is None:
+            self._planner = Planner(self.problem)
+        return self._planner
 
     def plan(self, x0: np.ndarray) -> None:
         start = time.perf_counter()

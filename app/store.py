@@ -1,0 +1,170 @@
+"""The results store: one SQLite file (WAL), one row per finished episode, written at once.
+
+The primary key (scenario, method, eps, seed, episode) makes every write idempotent, so a sweep
+killed at any point and run again skips what is stored and never writes an episode twice.
+"""
+
+from __future__ import annotations
+
+import io
+import sqlite3
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS episodes (
+    scenario TEXT NOT NULL, method TEXT NOT NULL, eps REAL NOT NULL, seed INTEGER NOT NULL,
+    episode INTEGER NOT NULL, cost REAL, collided INTEGER NOT NULL, reached INTEGER NOT NULL,
+    diverged INTEGER NOT NULL, replans INTEGER NOT NULL, x BLOB NOT NULL, u BLOB NOT NULL,
+    PRIMARY KEY (scenario, method, eps, seed, episode)
+);
+CREATE TABLE IF NOT EXISTS nominals (
+    scenario TEXT NOT NULL, method TEXT NOT NULL, cost REAL NOT NULL, x BLOB NOT NULL, u BLOB NOT NULL,
+    plan_s REAL NOT NULL, PRIMARY KEY (scenario, method)
+);
+"""
+
+
+def pack(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, np.asarray(a, dtype=np.float64), allow_pickle=False)
+    return buf.getvalue()
+
+
+def unpack(b: bytes) -> np.ndarray:
+    return np.load(io.BytesIO(b), allow_pickle=False)
+
+
+@dataclass(frozen=True)
+class EpisodeRow:
+    scenario: str
+    method: str
+    eps: float
+    seed: int
+    episode: int
+    cost: float | None
+    collided: bool
+    reached: bool
+    diverged: bool
+    replans: int
+    x: bytes
+    u: bytes
+
+
+@dataclass(frozen=True)
+class NominalRow:
+    scenario: str
+    method: str
+    cost: float
+    x: bytes
+    u: bytes
+    plan_s: float
+
+
+class Store:
+    """Episode results of sweeps; safe to reopen, resume and read while another run appends."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.db = sqlite3.connect(path, timeout=60)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=NORMAL")
+        self.db.executescript(SCHEMA)
+
+    def close(self) -> None:
+        self.db.close()
+
+    def done(self, scenario: str, method: str, eps: float, seed: int) -> set[int]:
+        rows = self.db.execute(
+            "SELECT episode FROM episodes WHERE scenario=? AND method=? AND eps=? AND seed=?",
+            (scenario, method, eps, seed),
+        )
+        return {r[0] for r in rows}
+
+    def add(self, episodes: list[EpisodeRow], nominal: NominalRow | None = None) -> int:
+        """Write finished episodes (and their nominal) in one transaction; returns rows added."""
+        with self.db:
+            if nominal is not None:
+                self.db.execute(
+                    "INSERT OR IGNORE INTO nominals VALUES (?,?,?,?,?,?)", tuple(vars(nominal).values())
+                )
+            before = self.db.total_changes
+            self.db.executemany(
+                "INSERT OR IGNORE INTO episodes VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
+                [tuple(vars(e).values()) for e in episodes],
+            )
+            return self.db.total_changes - before
+
+    def table(self, scenario: str) -> list[tuple]:
+        """Per (method, eps): runs, mean, median and std of cost, collision, goal and replan rates."""
+        rows = self.db.execute(
+            "SELECT method, eps, cost, collided, reached, replans FROM episodes WHERE scenario=? "
+            "ORDER BY method, eps, seed, episode",
+            (scenario,),
+        ).fetchall()
+        groups: dict[tuple[str, float], list[tuple]] = {}
+        for r in rows:
+            groups.setdefault((r[0], r[1]), []).append(r[2:])
+        out = []
+        for (method, eps), items in sorted(groups.items()):
+            cost = np.array([np.nan if c is None else c for c, *_ in items])
+            finite = cost[np.isfinite(cost)]
+            stats = (
+                (float(np.mean(finite)), float(np.median(finite)), float(np.std(finite)))
+                if finite.size
+                else ((np.nan,) * 3)
+            )
+            out.append(
+                (
+                    method,
+                    eps,
+                    len(items),
+                    *stats,
+                    float(np.mean([i[1] for i in items])),
+                    float(np.mean([i[2] for i in items])),
+                    float(np.mean([i[3] for i in items])),
+                )
+            )
+        return out
+
+    def costs(self, scenario: str, method: str) -> dict[float, dict[tuple[int, int], float]]:
+        """eps -> {(seed, episode): cost} for pairing methods on common random numbers."""
+        out: dict[float, dict[tuple[int, int], float]] = {}
+        for eps, seed, ep, cost in self.db.execute(
+            "SELECT eps, seed, episode, cost FROM episodes WHERE scenario=? AND method=?", (scenario, method)
+        ):
+            out.setdefault(eps, {})[(seed, ep)] = np.nan if cost is None else cost
+        return out
+
+    def controls(self, scenario: str, method: str, eps: float) -> np.ndarray:
+        """All stored control sequences (M, N, m) of one method at one noise level."""
+        rows = self.db.execute(
+            "SELECT u FROM episodes WHERE scenario=? AND method=? AND eps=? ORDER BY seed, episode",
+            (scenario, method, eps),
+        ).fetchall()
+        return np.array([unpack(r[0]) for r in rows])
+
+    def trajectories(self, scenario: str, method: str, eps: float) -> np.ndarray:
+        rows = self.db.execute(
+            "SELECT x FROM episodes WHERE scenario=? AND method=? AND eps=? ORDER BY seed, episode",
+            (scenario, method, eps),
+        ).fetchall()
+        return np.array([unpack(r[0]) for r in rows])
+
+    def nominal(self, scenario: str, method: str) -> tuple[float, np.ndarray, np.ndarray] | None:
+        row = self.db.execute(
+            "SELECT cost, x, u FROM nominals WHERE scenario=? AND method=?", (scenario, method)
+        ).fetchone()
+        return None if row is None else (row[0], unpack(row[1]), unpack(row[2]))
+
+    def methods(self, scenario: str) -> list[str]:
+        return [
+            r[0]
+            for r in self.db.execute("SELECT DISTINCT method FROM episodes WHERE scenario=?", (scenario,))
+        ]
+
+    def count(self) -> int:
+        return int(self.db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0])

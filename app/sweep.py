@@ -1,0 +1,161 @@
+"""`tpfc sweep`: methods × ε grid × runs, resumable, parallel across cores or a Dask cluster.
+
+Work is cut into units (one method, one ε, a few episodes; NMPC one episode a unit, since each
+of its episodes is hundreds of solves). Workers plan once per (scenario, method) and process,
+run their unit on the model plant — every method sees the same noise draws, episode k of seed s
+drawing from stream (s, k) — and return rows; the parent writes each finished unit to the store
+at once. Units already stored are skipped, so a killed sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from app.methods import METHODS, make_policy, scenario_guess
+from app.model_plant import ModelPlant
+from app.runner import run_episodes
+from app.scenarios import load_scenario
+from app.store import EpisodeRow, NominalRow, Store, pack
+from controllers.policy import Policy
+
+BATCH = 10  # episodes per unit for the vectorised methods
+
+
+@dataclass(frozen=True)
+class Unit:
+    scenario: str  # name or path, as given on the command line
+    method: str
+    eps: float
+    seed: int
+    episodes: tuple[int, ...]
+
+
+def parse_grid(text: str) -> list[float]:
+    """'LO:HI:STEP' (inclusive of HI) or a comma list → sorted noise levels."""
+    try:
+        if ":" in text:
+            lo, hi, step = (float(v) for v in text.split(":"))
+            if step <= 0 or hi < lo:
+                raise ValueError
+            count = int(np.floor((hi - lo) / step + 1e-9)) + 1
+            return [round(lo + i * step, 10) for i in range(count)]
+        return sorted(round(float(v), 10) for v in text.split(","))
+    except ValueError:
+        raise ValueError(
+            f"--eps: expected LO:HI:STEP with STEP > 0 and HI ≥ LO, or a list a,b,c; got {text!r}"
+        ) from None
+
+
+def plan_units(
+    store: Store, scenario: str, name: str, methods: list[str], grid: list[float], runs: int, seed: int
+) -> list[Unit]:
+    units = []
+    for method in methods:
+        for eps in grid:
+            todo = sorted(set(range(runs)) - store.done(name, method, eps, seed))
+            size = 1 if method.startswith("nmpc") else BATCH
+            units += [
+                Unit(scenario, method, eps, seed, tuple(todo[i : i + size]))
+                for i in range(0, len(todo), size)
+            ]
+    return units
+
+
+_POLICIES: dict[tuple[str, str], Policy] = {}
+
+
+def _policy(scenario: str, method: str) -> Policy:
+    """Plan once per worker process and (scenario, method)."""
+    key = (scenario, method)
+    if key not in _POLICIES:
+        sc = load_scenario(scenario)
+        policy = make_policy(sc, method, scenario_guess(sc))
+        policy.plan(sc.problem.x0)
+        _POLICIES[key] = policy
+    return _POLICIES[key]
+
+
+def run_unit(unit: Unit) -> tuple[list[EpisodeRow], NominalRow]:
+    """Run one unit of episodes; the result rows are written by the caller."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    sc = load_scenario(unit.scenario)
+    policy = _policy(unit.scenario, unit.method)
+    batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, unit.eps, unit.seed), unit.episodes)
+    rows = [
+        EpisodeRow(
+            sc.name,
+            unit.method,
+            unit.eps,
+            unit.seed,
+            int(e),
+            None if np.isnan(batch.cost[i]) else float(batch.cost[i]),
+            bool(batch.collided[i]),
+            bool(batch.reached[i]),
+            bool(batch.diverged[i]),
+            int(batch.replans[i]),
+            pack(batch.x[i]),
+            pack(batch.u[i]),
+        )
+        for i, e in enumerate(unit.episodes)
+    ]
+    nom = policy.nominal
+    return rows, NominalRow(sc.name, unit.method, nom.cost, pack(nom.x), pack(nom.u), policy.plan_time_s)
+
+
+def _local(units: list[Unit], workers: int) -> Iterator[tuple[list[EpisodeRow], NominalRow]]:
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        pending: set[Future] = {pool.submit(run_unit, u) for u in units}
+        try:
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    yield f.result()
+        finally:
+            for f in pending:
+                f.cancel()
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _cluster(units: list[Unit], address: str) -> Iterator[tuple[list[EpisodeRow], NominalRow]]:
+    from distributed import Client, as_completed
+
+    with Client(address) as client:
+        futures = client.map(run_unit, units, pure=False)
+        for f in as_completed(futures):
+            yield f.result()
+
+
+def sweep(
+    scenario: str,
+    methods: list[str],
+    grid: list[float],
+    runs: int,
+    store_path: Path,
+    seed: int = 0,
+    workers: int | None = None,
+    cluster: str | None = None,
+    progress: bool = True,
+) -> Store:
+    """Run every missing episode of the sweep into the store; returns the (open) store."""
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ValueError(f"--methods: unknown {unknown}; expected some of {', '.join(METHODS)}")
+    name = load_scenario(scenario).name
+    store = Store(store_path)
+    units = plan_units(store, scenario, name, methods, grid, runs, seed)
+    total = sum(len(u.episodes) for u in units)
+    source = _cluster(units, cluster) if cluster else _local(units, workers or os.cpu_count() or 1)
+    with tqdm(total=total, desc=f"sweep {name}", unit="episode", disable=not progress or total == 0) as bar:
+        if units:
+            for rows, nominal in source:
+                bar.update(store.add(rows, nominal))
+    return store

@@ -1,0 +1,108 @@
+"""Sweeps: resumable after SIGINT or SIGKILL, reproducible for a seed, the same on a Dask cluster."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.store import Store
+from app.sweep import parse_grid, plan_units, sweep
+
+SWEEP = ["quadrotor", "--methods", "tpfc,nmpc", "--eps", "0:0.05:0.05", "--runs", "6", "--workers", "2"]
+TOTAL = 2 * 2 * 6
+
+
+def stored(path: Path) -> int:
+    if not path.exists():
+        return 0
+    try:
+        with sqlite3.connect(path, timeout=10) as db:
+            return int(db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0])
+    except sqlite3.OperationalError:  # created but no table yet
+        return 0
+
+
+def start_sweep(path: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "sweep", *SWEEP, "--store", str(path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def test_a_sweep_killed_halfway_resumes_and_stores_every_episode_once(
+    tmp_path: Path, sig: signal.Signals
+) -> None:
+    path = tmp_path / "s.sqlite"
+    proc = start_sweep(path)
+    deadline = time.monotonic() + 240
+    while stored(path) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+    before = stored(path)
+    assert 0 < before < TOTAL, f"sweep was not caught halfway ({before} of {TOTAL})"
+    os.killpg(proc.pid, sig)
+    proc.wait(timeout=60)
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130 and "rerun to resume" in proc.stderr.read()
+    partial = stored(path)
+    assert before <= partial < TOTAL
+    again = subprocess.run(
+        [sys.executable, "-m", "app.cli", "sweep", *SWEEP, "--store", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert again.returncode == 0, again.stderr
+    with sqlite3.connect(path) as db:
+        counts = db.execute("SELECT method, eps, episode, COUNT(*) FROM episodes GROUP BY 1, 2, 3").fetchall()
+    assert len(counts) == TOTAL and all(c[3] == 1 for c in counts)
+    assert {c[2] for c in counts} == set(range(6))
+
+
+def test_the_same_seed_gives_the_same_sweep_table_and_a_resume_runs_nothing(tmp_path: Path) -> None:
+    args = ("quadrotor", ["tpfc", "tlqr"], [0.0, 0.08], 4)
+    a = sweep(*args, tmp_path / "a.sqlite", seed=5, workers=1, progress=False)
+    b = sweep(*args, tmp_path / "b.sqlite", seed=5, workers=1, progress=False)
+    assert a.table("quadrotor") == b.table("quadrotor")
+    c = sweep(*args, tmp_path / "c.sqlite", seed=6, workers=1, progress=False)
+    assert a.table("quadrotor") != c.table("quadrotor")
+    assert plan_units(a, "quadrotor", "quadrotor", ["tpfc", "tlqr"], [0.0, 0.08], 4, 5) == []
+    again = sweep(*args, tmp_path / "a.sqlite", seed=5, workers=1, progress=False)
+    assert again.count() == 16 and again.table("quadrotor") == b.table("quadrotor")
+
+
+def test_a_dask_cluster_gives_the_same_episodes_as_local_workers(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    args = ("quadrotor", ["tpfc-active"], [0.05], 5)
+    local = sweep(*args, tmp_path / "local.sqlite", workers=1, progress=False)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+    ) as cluster:
+        remote = sweep(*args, tmp_path / "dask.sqlite", cluster=cluster.scheduler_address, progress=False)
+    assert remote.table("quadrotor") == local.table("quadrotor")
+
+
+def test_the_store_refuses_nothing_twice(tmp_path: Path) -> None:
+    store = Store(tmp_path / "x.sqlite")
+    from app.store import EpisodeRow, pack
+
+    row = EpisodeRow("s", "m", 0.1, 0, 3, 1.0, False, True, False, 0, pack(np.zeros(2)), pack(np.zeros(1)))
+    assert store.add([row]) == 1 and store.add([row]) == 0 and store.count() == 1
+
+
+def test_noise_grids_parse_inclusively_and_bad_ones_are_clear() -> None:
+    assert parse_grid("0:0.1:0.02") == [0.0, 0.02, 0.04, 0.06, 0.08, 0.1]
+    assert parse_grid("0.1,0.05") == [0.05, 0.1]
+    with pytest.raises(ValueError, match="LO:HI:STEP"):
+        parse_grid("0:0.1:0")
