@@ -11,6 +11,7 @@ from app.scenarios import Scenario
 from controllers.guess import initial_guess
 from controllers.ilqg import ILQGPolicy
 from controllers.nmpc import NMPC
+from controllers.planner import Planner, PlanningError
 from controllers.policy import Policy
 from controllers.tlqr import TLQR
 from controllers.tpfc import TPFC
@@ -28,19 +29,34 @@ class Guess:
 
 
 def scenario_guess(scenario: Scenario) -> Guess:
+    """The scenario's RRT guess; with `[guess] starts = K`, the one of seeds seed … seed+K−1 from
+    which Ipopt reaches the lowest cost (an RRT branch can wind a loop that Ipopt keeps)."""
     start = time.perf_counter()
-    g = scenario.spec.guess
-    x, u = initial_guess(scenario.problem, g.seed, g.max_barrier, g.max_nodes)
+    g, pb = scenario.spec.guess, scenario.problem
+    candidates = [
+        initial_guess(pb, seed, g.max_barrier, g.max_nodes) for seed in range(g.seed, g.seed + g.starts)
+    ]
+    if len(candidates) > 1:
+        planner = Planner(pb)
+        costs = []
+        for c in candidates:
+            try:
+                costs.append(planner.solve(pb.x0, guess=c).cost)
+            except PlanningError:
+                costs.append(np.inf)
+        candidates = [candidates[int(np.argmin(costs))]]
+    x, u = candidates[0]
     return Guess(x, u, time.perf_counter() - start)
 
 
 def make_policy(scenario: Scenario, method: str, guess: Guess) -> Policy:
     """A fresh policy (its own compiled solver) for `method` on `scenario`."""
-    pb, start, threshold = scenario.problem, (guess.x, guess.u), scenario.spec.replan.threshold
+    pb, start, replan = scenario.problem, (guess.x, guess.u), scenario.spec.replan
     if method in ("tpfc", "tpfc-active"):
-        return TPFC(pb, start, "paper" if method == "tpfc" else "active-set", threshold)
+        variant = "paper" if method == "tpfc" else "active-set"
+        return TPFC(pb, start, variant, replan.threshold, min_interval=replan.min_interval)
     if method == "tlqr":
-        return TLQR(pb, start, scenario.tlqr_weights(), threshold)
+        return TLQR(pb, start, scenario.tlqr_weights(), replan.threshold, min_interval=replan.min_interval)
     if method == "ilqg":
         return ILQGPolicy(pb, start, scenario.spec.ilqg.max_iter)
     if method in ("nmpc", "nmpc-primal"):

@@ -98,12 +98,14 @@ class ILQGSection(Strict):
 
 class ReplanSection(Strict):
     threshold: Positive = 0.1  # cost fraction, see controllers.tpfc
+    min_interval: Annotated[int, Field(ge=1)] = 5  # steps between two replans of an episode
 
 
 class GuessSection(Strict):
     max_barrier: Positive = 1.0  # the RRT keeps every barrier term at most this (1: outside, Γ = 1)
     seed: int = 0
     max_nodes: Annotated[int, Field(ge=10)] = 10_000
+    starts: Annotated[int, Field(ge=1)] = 1  # RRT seeds tried; the one Ipopt ends cheapest from wins
 
 
 class ScenarioFile(Strict):

@@ -44,8 +44,9 @@ class TLQR(TPFC):
         weights: tuple[np.ndarray, np.ndarray, np.ndarray],
         threshold: float = 0.1,
         planner: Planner | None = None,
+        min_interval: int = 5,
     ) -> None:
-        super().__init__(problem, guess, "paper", threshold, planner)
+        super().__init__(problem, guess, "paper", threshold, planner, min_interval)
         self.name = "tlqr"
         self.Q, self.Qf, self.R = weights
 

@@ -3,9 +3,13 @@
 Online it is `u = ū_t + K_t (x − x̄_t)`, clipped to the bounds. Replanning: at each step the
 policy predicts the cost-to-go of the measured state with the second-order expansion
 `Ĵ_t = J̄_t + G_t δx + ½ δxᵀ P_t δx` and replans an episode when its *cost fraction*
-`|Ĵ_t − J̄_t| / J̄_0` exceeds the scenario's threshold, J̄_0 being the first nominal's total cost.
+`max(|Ĵ_t − J̄_t|, l(x_t) − l(x̄_t)) / J̄_0` exceeds the scenario's threshold, J̄_0 being the
+first nominal's total cost and l the state part of the stage cost.
 Normalising by J̄_0 rather than by the remaining J̄_t keeps the rule from firing on every step
-near the goal, where J̄_t → 0. A replan warm-starts Ipopt from the episode's remaining nominal.
+near the goal, where J̄_t → 0. Replans of an episode are at least `min_interval` steps apart:
+near an obstacle the barrier's curvature makes ½ δxᵀ P δx jump past the threshold after a single
+noisy step, and replanning every step would turn T-PFC into a costly NMPC. A replan
+warm-starts Ipopt from the episode's remaining nominal.
 """
 
 from __future__ import annotations
@@ -29,8 +33,10 @@ class TPFC:
         variant: Variant = "paper",
         threshold: float = 0.1,
         planner: Planner | None = None,
+        min_interval: int = 5,
     ) -> None:
         self.problem, self.guess, self.variant, self.threshold = problem, guess, variant, threshold
+        self.min_interval = min_interval
         self.name = "tpfc" if variant == "paper" else "tpfc-active"
         self._planner = planner
         self.gain_computer = GainComputer(problem)
@@ -70,15 +76,22 @@ class TPFC:
         self._V = np.repeat(g.cost_to_go[None], M, axis=0)
         self.replans = np.zeros(M, dtype=int)
         self.replan_failures = np.zeros(M, dtype=int)
+        self._last_replan = np.full(M, -self.min_interval)
         self.replan_time_s = 0.0
         self.last_fraction = np.zeros(M)
 
     def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray:
-        """|Ĵ_t(x) − J̄_t| / J̄_0 per episode."""
+        """max(|Ĵ_t(x) − J̄_t|, l(x) − l(x̄_t)) / J̄_0 per episode.
+
+        The second term is the measured excess of the state cost over the nominal's: a state that
+        has slid into a barrier or a steering limit, whose exponential growth the quadratic
+        expansion of the cost-to-go cannot see, triggers a replan as well."""
         dx = X - self._x[:, t]
         pred_delta = np.einsum("mi,mi->m", self._G[:, t], dx)
         pred_delta += 0.5 * np.einsum("mi,mij,mj->m", dx, self._P[:, t], dx)
-        return np.abs(pred_delta) / max(abs(self.nominal.cost), 1e-12)
+        zero_u = np.zeros((len(X), self.problem.model.nu))
+        excess = self.problem.stage_costs(X, zero_u) - self.problem.stage_costs(self._x[:, t], zero_u)
+        return np.maximum(np.abs(pred_delta), excess) / max(abs(self.nominal.cost), 1e-12)
 
     def _replan(self, i: int, t: int, x: np.ndarray) -> None:
         start = time.perf_counter()
@@ -99,8 +112,10 @@ class TPFC:
         finite = np.all(np.isfinite(X), axis=1)
         if t > 0 and self.threshold > 0:
             self.last_fraction = self.cost_fraction(t, X)
-            for i in np.flatnonzero(finite & (self.last_fraction > self.threshold)):
+            rested = t - self._last_replan >= self.min_interval
+            for i in np.flatnonzero(finite & rested & (self.last_fraction > self.threshold)):
                 self._replan(int(i), t, X[i])
+                self._last_replan[i] = t
         dx = X - self._x[:, t]
         u = self._u[:, t] + np.einsum("mij,mj->mi", self._K[:, t], dx)
         return self.problem.clip(u)
