@@ -141,15 +141,16 @@ class Store:
 
     def controls(self, scenario: str, method: str, eps: float) -> np.ndarray:
         """All stored control sequences (M, N, m) of one method at one noise level."""
-        rows = self.db.execute(
-            "SELECT u FROM episodes WHERE scenario=? AND method=? AND eps=? ORDER BY seed, episode",
-            (scenario, method, eps),
-        ).fetchall()
-        return np.array([unpack(r[0]) for r in rows])
+        return self._arrays("u", scenario, method, eps)
 
     def trajectories(self, scenario: str, method: str, eps: float) -> np.ndarray:
+        """All stored state trajectories (M, N+1, n) of one method at one noise level."""
+        return self._arrays("x", scenario, method, eps)
+
+    def _arrays(self, column: str, scenario: str, method: str, eps: float) -> np.ndarray:
+        assert column in ("x", "u")
         rows = self.db.execute(
-            "SELECT x FROM episodes WHERE scenario=? AND method=? AND eps=? ORDER BY seed, episode",
+            f"SELECT {column} FROM episodes WHERE scenario=? AND method=? AND eps=? ORDER BY seed, episode",
             (scenario, method, eps),
         ).fetchall()
         return np.array([unpack(r[0]) for r in rows])
