@@ -11,7 +11,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import casadi as ca
-import numpy as np
 
 
 @dataclass(frozen=True)
@@ -26,7 +25,6 @@ class Model:
     g_bar: ca.Function  # x -> ḡ(x), continuous input matrix (n_x × n_u)
     points: dict[str, ca.Function]  # name -> (x -> position), 2-D or 3-D
     params: dict[str, float] = field(default_factory=dict)
-    angle_states: tuple[int, ...] = ()  # indices of angles, for unwrapping measured states
 
     @property
     def nx(self) -> int:
@@ -57,7 +55,6 @@ def make_model(
     input_matrix: Callable[[ca.SX], ca.SX],
     points: dict[str, Callable[[ca.SX], ca.SX]],
     params: dict[str, float] | None = None,
-    angle_states: tuple[int, ...] = (),
 ) -> Model:
     """A model from its continuous drift f̄(x) and input matrix ḡ(x), given as SX → SX maps."""
     x = ca.SX.sym("x", len(states))
@@ -70,7 +67,6 @@ def make_model(
         g_bar=ca.Function("g_bar", [x], [input_matrix(x)]),
         points={k: ca.Function(f"p_{k}", [x], [p(x)]) for k, p in points.items()},
         params=params or {},
-        angle_states=angle_states,
     )
 
 
@@ -98,15 +94,13 @@ def car(dt: float, L: float = 0.335) -> Model:
         input_matrix,
         {"car": lambda x: x[0:2]},
         {"L": L},
-        (2, 3),
     )
 
 
-def trailer_positions(x: ca.SX | np.ndarray, d1: float, d2: float) -> tuple:
-    """Hitch-point positions of trailer 1 and 2: each trailer sits d behind the one it follows."""
-    cos, sin = (ca.cos, ca.sin) if isinstance(x, ca.SX) else (np.cos, np.sin)
-    p1x, p1y = x[0] - d1 * cos(x[4]), x[1] - d1 * sin(x[4])
-    return (p1x, p1y), (p1x - d2 * cos(x[5]), p1y - d2 * sin(x[5]))
+def trailer_positions(x: ca.SX, d1: float, d2: float) -> tuple[ca.SX, ca.SX]:
+    """Axle centres of trailer 1 and 2: each sits d behind the hitch on the axle it follows."""
+    p1 = ca.vertcat(x[0] - d1 * ca.cos(x[4]), x[1] - d1 * ca.sin(x[4]))
+    return p1, p1 - d2 * ca.vertcat(ca.cos(x[5]), ca.sin(x[5]))
 
 
 def trailers(dt: float, L: float = 0.5, d1: float = 1.0, d2: float = 1.0) -> Model:
@@ -127,7 +121,7 @@ def trailers(dt: float, L: float = 0.5, d1: float = 1.0, d2: float = 1.0) -> Mod
         )
 
     def trailer(i: int) -> Callable[[ca.SX], ca.SX]:
-        return lambda x: ca.vertcat(*trailer_positions(x, d1, d2)[i])
+        return lambda x: trailer_positions(x, d1, d2)[i]
 
     return make_model(
         "trailers",
@@ -138,7 +132,6 @@ def trailers(dt: float, L: float = 0.5, d1: float = 1.0, d2: float = 1.0) -> Mod
         input_matrix,
         {"car": lambda x: x[0:2], "trailer1": trailer(0), "trailer2": trailer(1)},
         {"L": L, "d1": d1, "d2": d2},
-        (2, 3, 4, 5),
     )
 
 
@@ -217,7 +210,6 @@ def quadrotor(dt: float, **overrides: float) -> Model:
         input_matrix,
         {"body": lambda x: x[0:3]},
         prm,
-        (3, 4, 5),
     )
 
 

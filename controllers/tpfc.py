@@ -78,7 +78,6 @@ class TPFC:
         self.replan_failures = np.zeros(M, dtype=int)
         self._last_replan = np.full(M, -self.min_interval)
         self.replan_time_s = 0.0
-        self.last_fraction = np.zeros(M)
 
     def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray:
         """max(|Ĵ_t(x) − J̄_t|, l(x) − l(x̄_t)) / J̄_0 per episode.
@@ -111,9 +110,9 @@ class TPFC:
     def act(self, t: int, X: np.ndarray) -> np.ndarray:
         finite = np.all(np.isfinite(X), axis=1)
         if t > 0 and self.threshold > 0:
-            self.last_fraction = self.cost_fraction(t, X)
+            fraction = self.cost_fraction(t, X)
             rested = t - self._last_replan >= self.min_interval
-            for i in np.flatnonzero(finite & rested & (self.last_fraction > self.threshold)):
+            for i in np.flatnonzero(finite & rested & (fraction > self.threshold)):
                 self._replan(int(i), t, X[i])
                 self._last_replan[i] = t
         dx = X - self._x[:, t]
