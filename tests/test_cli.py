@@ -120,3 +120,15 @@ def test_run_on_physics_reaches_the_goal_without_collision(tmp_path: Path, name:
     assert np.shape(json.loads((tmp_path / "out" / "run.json").read_text())["x"])[1] == len(
         summary["final_state"]
     )
+
+
+def test_bench_reports_every_methods_times_and_the_nmpc_ratio(tmp_path: Path) -> None:
+    out = tpfc(
+        "bench", "quadrotor", "--methods", "tpfc,ilqg,nmpc", "--runs", "2", "--json", str(tmp_path / "b.json")
+    )
+    assert out.returncode == 0, out.stderr
+    bench = json.loads((tmp_path / "b.json").read_text())
+    for method in ("tpfc", "ilqg", "nmpc"):
+        row = bench["methods"][method]
+        assert all(row[k] > 0 for k in ("total_s", "plan_s", "online_per_step_s", "cost_mean"))
+    assert bench["nmpc_over_tpfc_total"] > 1 and "NMPC / T-PFC total time" in out.stdout

@@ -106,3 +106,19 @@ def test_noise_grids_parse_inclusively_and_bad_ones_are_clear() -> None:
     assert parse_grid("0.1,0.05") == [0.05, 0.1]
     with pytest.raises(ValueError, match="LO:HI:STEP"):
         parse_grid("0:0.1:0")
+
+
+def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None:
+    from app.figures import fingerprint, write_figures
+    from app.scenarios import load_scenario
+
+    store = sweep(
+        "quadrotor", ["tpfc", "nmpc"], [0.0, 0.05, 0.1], 3, tmp_path / "f.sqlite", workers=2, progress=False
+    )
+    paths = write_figures(store, load_scenario("quadrotor"), tmp_path / "figs")
+    names = {p.name for p in paths}
+    for stem in ("cost", "collisions-replans", "controls", "fingerprint"):
+        assert {f"quadrotor-{stem}.png", f"quadrotor-{stem}.pdf"} <= names
+    assert all(p.stat().st_size > 1000 for p in paths)
+    eps, gap, slope = fingerprint(store, "quadrotor")["tpfc"]
+    assert list(eps) == [0.05, 0.1] and np.all(gap >= 0) and np.isfinite(slope)
