@@ -34,7 +34,8 @@ def scenario_guess(scenario: Scenario) -> Guess:
     start = time.perf_counter()
     g, pb = scenario.spec.guess, scenario.problem
     candidates = [
-        initial_guess(pb, seed, g.max_barrier, g.max_nodes) for seed in range(g.seed, g.seed + g.starts)
+        initial_guess(pb, seed, g.max_barrier, g.max_nodes, g.reverse)
+        for seed in range(g.seed, g.seed + g.starts)
     ]
     if len(candidates) > 1:
         planner = Planner(pb)

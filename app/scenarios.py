@@ -106,6 +106,7 @@ class GuessSection(Strict):
     seed: int = 0
     max_nodes: Annotated[int, Field(ge=10)] = 10_000
     starts: Annotated[int, Field(ge=1)] = 1  # RRT seeds tried; the one Ipopt ends cheapest from wins
+    reverse: bool = False  # let the RRT reverse from the start (else only if driving forward fails)
 
 
 class ScenarioFile(Strict):

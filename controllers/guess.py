@@ -21,15 +21,20 @@ class GuessError(RuntimeError):
 
 
 def initial_guess(
-    problem: Problem, seed: int = 0, max_barrier: float = 1.0, max_nodes: int = 10_000
+    problem: Problem, seed: int = 0, max_barrier: float = 1.0, max_nodes: int = 10_000, reverse: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(x (N+1, n), u (N, m)) to start Ipopt from; the RRT keeps every barrier ≤ max_barrier."""
+    """(x (N+1, n), u (N, m)) to start Ipopt from; the RRT keeps every barrier ≤ max_barrier.
+
+    Driving forward gives the natural homotopy; reversing is allowed when forward fails, or from
+    the start with `reverse` (a car with trailers that must back out of its start)."""
     if problem.model.point_dim != 2:
         return detour_line(problem)
-    try:  # driving forward gives the natural homotopy; allow reversing only where it must
-        return resample(problem, *kinodynamic_rrt(problem, seed, max_barrier, False, max_nodes))
-    except GuessError:
-        return resample(problem, *kinodynamic_rrt(problem, seed, max_barrier, True, max_nodes))
+    if not reverse:
+        try:
+            return resample(problem, *kinodynamic_rrt(problem, seed, max_barrier, False, max_nodes))
+        except GuessError:
+            pass
+    return resample(problem, *kinodynamic_rrt(problem, seed, max_barrier, True, max_nodes))
 
 
 def _clear(problem: Problem, X: np.ndarray, max_barrier: float) -> np.ndarray:
