@@ -40,6 +40,7 @@ class ModelPlant:
 
     def step(self, U: np.ndarray) -> np.ndarray:
         """Apply controls (M, m) for one period; returns the next states (M, n)."""
+        self.applied = np.asarray(U, dtype=float).copy()
         with np.errstate(all="ignore"):
             self._X = self.problem.step(self._X, U) + self._scale * self._noise[self._t]
         self._t += 1

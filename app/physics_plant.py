@@ -42,7 +42,7 @@ def physics_specs(sc: Scenario, friction: float | None = None) -> tuple[VehicleS
 
 
 class SinglePhysics:
-    """One PyBullet episode behind the runner's batch interface (episode k uses seed + k)."""
+    """One PyBullet episode behind the runner's batch interface (episode k draws from (seed, k))."""
 
     name = "physics"
 
@@ -53,10 +53,14 @@ class SinglePhysics:
     def reset(self, episodes: Sequence[int]) -> np.ndarray:
         if len(episodes) != 1:
             raise ValueError("the physics plant runs one episode at a time")
-        return self.plant.reset(self.seed + int(episodes[0]))[None]
+        return self.plant.reset([self.seed, int(episodes[0])])[None]
 
     def step(self, U: np.ndarray) -> np.ndarray:
         return self.plant.step(U[0])[None]
+
+    @property
+    def applied(self) -> np.ndarray:
+        return self.plant.applied[None]
 
     def collided(self, X: np.ndarray) -> np.ndarray:
         return np.array([self.plant.collided])

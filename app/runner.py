@@ -1,7 +1,8 @@
 """The closed-loop episode runner: any policy on any plant, one batch of episodes.
 
 It knows nothing about which controller it runs. Per episode it records the incurred cost
-(the same stage and terminal cost the planner minimises, on the controls actually applied),
+(the same stage and terminal cost the planner minimises, on the controls the plant actually
+applied: the physics plant adds actuator noise and saturates),
 whether a guarded point entered an obstacle, whether the goal was reached at the end, and
 whether the state stopped being finite (a diverged episode, excluded from cost statistics).
 """
@@ -26,6 +27,11 @@ class BatchPlant(Protocol):
     def reset(self, episodes: Sequence[int]) -> np.ndarray: ...
 
     def step(self, U: np.ndarray) -> np.ndarray: ...
+
+    @property
+    def applied(self) -> np.ndarray:
+        """The controls the last step really applied (after actuator noise and saturation)."""
+        ...
 
     def collided(self, X: np.ndarray) -> np.ndarray:
         """Per episode, whether it hit an obstacle, given its trajectory X (M, N+1, n)."""
@@ -63,13 +69,14 @@ def run_episodes(
     online = 0.0
     for t in tqdm(range(N), desc=policy.name, disable=not progress, leave=False):
         start = time.perf_counter()
-        U[:, t] = policy.act(t, X[:, t])
+        command = policy.act(t, X[:, t])
         online += time.perf_counter() - start
-        X[:, t + 1] = plant.step(U[:, t])
+        X[:, t + 1] = plant.step(command)
+        U[:, t] = plant.applied
     diverged = ~np.all(np.isfinite(X), axis=(1, 2))
     with np.errstate(all="ignore"):  # diverged rows hold NaN/inf; they are masked below
         cost = problem.trajectory_cost(np.nan_to_num(X), U)
-        collided = plant.collided(np.nan_to_num(X, nan=np.inf)) & ~diverged
+        collided = plant.collided(np.nan_to_num(X, nan=np.inf))  # a hit before diverging counts
     cost[diverged] = np.nan
     return Episodes(
         indices=np.asarray(episodes),

@@ -20,6 +20,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     diverged INTEGER NOT NULL, replans INTEGER NOT NULL, x BLOB NOT NULL, u BLOB NOT NULL,
     PRIMARY KEY (scenario, method, eps, seed, episode)
 );
+CREATE TABLE IF NOT EXISTS scenarios (name TEXT PRIMARY KEY, digest TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS nominals (
     scenario TEXT NOT NULL, method TEXT NOT NULL, cost REAL NOT NULL, x BLOB NOT NULL, u BLOB NOT NULL,
     plan_s REAL NOT NULL, PRIMARY KEY (scenario, method)
@@ -76,6 +77,17 @@ class Store:
 
     def close(self) -> None:
         self.db.close()
+
+    def claim(self, scenario: str, digest: str) -> None:
+        """Tie the store to one version of a scenario; refuse to mix in episodes of another."""
+        with self.db:
+            self.db.execute("INSERT OR IGNORE INTO scenarios VALUES (?, ?)", (scenario, digest))
+            stored = self.db.execute("SELECT digest FROM scenarios WHERE name=?", (scenario,)).fetchone()[0]
+        if stored != digest:
+            raise ValueError(
+                f"{self.path}: holds episodes of another version of scenario {scenario!r} "
+                "(its file or meshes changed); sweep into a new store"
+            )
 
     def done(self, scenario: str, method: str, eps: float, seed: int) -> set[int]:
         rows = self.db.execute(

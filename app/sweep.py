@@ -9,8 +9,10 @@ at once. Units already stored are skipped, so a killed sweep resumes where it st
 
 from __future__ import annotations
 
+import hashlib
 import multiprocessing
 import os
+import threading
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -36,6 +38,14 @@ class Unit:
     eps: float
     seed: int
     episodes: tuple[int, ...]
+
+
+def scenario_digest(path: Path) -> str:
+    """What the stored episodes were computed from: the scenario file and the meshes it names."""
+    h = hashlib.sha256(path.read_bytes())
+    for mesh in sorted(load_scenario(str(path)).summary_meshes()):
+        h.update(mesh.read_bytes())
+    return h.hexdigest()
 
 
 def parse_grid(text: str) -> list[float]:
@@ -70,6 +80,9 @@ def plan_units(
 
 
 _POLICIES: dict[tuple[str, str], Policy] = {}
+# A policy holds per-episode state and one Ipopt solver (Ipopt with MUMPS is not thread-safe), so
+# units in one process run one at a time, whatever threads a Dask worker gives them.
+_UNIT_LOCK = threading.Lock()
 
 
 def _policy(scenario: str, method: str) -> Policy:
@@ -87,8 +100,9 @@ def run_unit(unit: Unit) -> tuple[list[EpisodeRow], NominalRow]:
     """Run one unit of episodes; the result rows are written by the caller."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sc = load_scenario(unit.scenario)
-    policy = _policy(unit.scenario, unit.method)
-    batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, unit.eps, unit.seed), unit.episodes)
+    with _UNIT_LOCK:
+        policy = _policy(unit.scenario, unit.method)
+        batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, unit.eps, unit.seed), unit.episodes)
     rows = [
         EpisodeRow(
             sc.name,
@@ -149,8 +163,10 @@ def sweep(
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"--methods: unknown {unknown}; expected some of {', '.join(METHODS)}")
-    name = load_scenario(scenario).name
+    sc = load_scenario(scenario)
     store = Store(store_path)
+    store.claim(sc.name, scenario_digest(sc.path))
+    name = sc.name
     units = plan_units(store, scenario, name, methods, grid, runs, seed)
     total = sum(len(u.episodes) for u in units)
     source = _cluster(units, cluster) if cluster else _local(units, workers or os.cpu_count() or 1)

@@ -1,7 +1,8 @@
 """Decoupled feedback gains: the paper's backward recursion (Proposition 1) at an optimal nominal.
 
     G_t = L_x + G_{t+1} A_t
-    S_t = L_uu + Bᵀ P_{t+1} B,   K_t = −S_t⁻¹ (Bᵀ P_{t+1} A + Σ_i G_{t+1,i} ∇²_ux F_i)
+    S_t = L_uu + Bᵀ P_{t+1} B (+ Σ_i G_{t+1,i} ∇²_uu F_i: zero for control-affine F)
+    K_t = −S_t⁻¹ (Bᵀ P_{t+1} A + Σ_i G_{t+1,i} ∇²_ux F_i)
     P_t = L_xx + Aᵀ P_{t+1} A − K_tᵀ S_t K_t + Σ_i G_{t+1,i} ∇²_xx F_i
 
 `paper` uses these as written. `active-set` gives feedback only to controls whose bound is not

@@ -60,8 +60,9 @@ class PhysicsPlant:
         for link in range(-1, p.getNumJoints(self.vehicle.body, physicsClientId=c)):
             p.changeDynamics(self.vehicle.body, link, lateralFriction=self.world.friction, physicsClientId=c)
 
-    def reset(self, seed: int = 0) -> np.ndarray:
-        """Rebuild the world and start the vehicle at x0; the seed fixes the actuator noise."""
+    def reset(self, seed: int | list[int] = 0) -> np.ndarray:
+        """Rebuild the world and start the vehicle at x0; the seed (an int or a list of ints, as
+        numpy's SeedSequence takes) fixes the actuator noise."""
         self._build()
         self.rng = np.random.default_rng(seed)
         self.sim_time, self.collided = 0.0, False
@@ -73,7 +74,7 @@ class PhysicsPlant:
         u = np.asarray(u, dtype=float)
         if not np.all(np.isfinite(u)):
             raise ValueError(f"non-finite control {u}")
-        noisy = np.clip(
+        self.applied = noisy = np.clip(
             u + self.eps * spec.noise_scale * self.rng.standard_normal(u.shape), spec.u_lower, spec.u_upper
         )
         dt = 1.0 / self.world.substep_hz

@@ -122,3 +122,19 @@ def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None
     assert all(p.stat().st_size > 1000 for p in paths)
     eps, gap, slope = fingerprint(store, "quadrotor")["tpfc"]
     assert list(eps) == [0.05, 0.1] and np.all(gap >= 0) and np.isfinite(slope)
+
+
+def test_a_store_refuses_episodes_of_an_edited_scenario(tmp_path: Path) -> None:
+    from app.scenarios import bundled_dir
+
+    edited = tmp_path / "quad.toml"
+    text = (
+        (bundled_dir() / "quadrotor.toml")
+        .read_text()
+        .replace('"../meshes/', f'"{bundled_dir().parent}/meshes/')
+    )
+    edited.write_text(text)
+    sweep(str(edited), ["tpfc"], [0.0], 2, tmp_path / "e.sqlite", workers=1, progress=False)
+    edited.write_text(text.replace("threshold = 0.1", "threshold = 0.2"))
+    with pytest.raises(ValueError, match="another version of scenario 'quadrotor'"):
+        sweep(str(edited), ["tpfc"], [0.0], 2, tmp_path / "e.sqlite", workers=1, progress=False)

@@ -19,7 +19,7 @@
     <collision><origin xyz="0 0 0"/><geometry><box size="0.02 0.02 0.02"/></geometry></collision>
   </link>
   <joint name="front_left_steer" type="revolute">
-    <parent link="chassis"/><child link="front_left_knuckle"/><origin xyz="0.335 0.12 0"/><axis xyz="0 0 1"/><limit lower="-1.0" upper="1.0" effort="20" velocity="10"/>
+    <parent link="chassis"/><child link="front_left_knuckle"/><origin xyz="0.335 0.12 0"/><axis xyz="0 0 1"/><limit lower="-1.4" upper="1.4" effort="20" velocity="10"/>
   </joint>
   <link name="front_left_wheel">
     <inertial><mass value="0.1"/><inertia ixx="7.58333e-05" iyy="0.000125" izz="7.58333e-05" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -43,7 +43,7 @@
     <collision><origin xyz="0 0 0"/><geometry><box size="0.02 0.02 0.02"/></geometry></collision>
   </link>
   <joint name="front_right_steer" type="revolute">
-    <parent link="chassis"/><child link="front_right_knuckle"/><origin xyz="0.335 -0.12 0"/><axis xyz="0 0 1"/><limit lower="-1.0" upper="1.0" effort="20" velocity="10"/>
+    <parent link="chassis"/><child link="front_right_knuckle"/><origin xyz="0.335 -0.12 0"/><axis xyz="0 0 1"/><limit lower="-1.4" upper="1.4" effort="20" velocity="10"/>
   </joint>
   <link name="front_right_wheel">
     <inertial><mass value="0.1"/><inertia ixx="7.58333e-05" iyy="0.000125" izz="7.58333e-05" ixy="0" ixz="0" iyz="0"/></inertial>

@@ -15,7 +15,8 @@ from controllers.models import QUADROTOR_DEFAULTS
 
 HERE = Path(__file__).parent
 WHEEL_R, WHEEL_W, TRACK = 0.05, 0.04, 0.24
-STEER_LIMIT = 0.7  # rad, the scenarios' soft steering limit
+STEER_STOP = 1.4  # rad, the knuckles' joint limit: beyond the inner wheel's Ackermann angle at the
+# physics' 0.8 rad steering stop (about 1.02 rad), so the servos, not the joints, limit steering
 
 
 def box_inertia(m: float, x: float, y: float, z: float) -> str:
@@ -83,8 +84,7 @@ def car_body(L: float, mass: float = 3.5) -> str:
                 f"front_{side}_knuckle",
                 (L, y, 0),
                 "0 0 1",
-                f'<limit lower="{-STEER_LIMIT - 0.3}" upper="{STEER_LIMIT + 0.3}" '
-                'effort="20" velocity="10"/>',
+                f'<limit lower="{-STEER_STOP}" upper="{STEER_STOP}" effort="20" velocity="10"/>',
             )
         )
         parts.append(wheel_link(f"front_{side}_wheel"))
