@@ -55,6 +55,7 @@ class PhysicsPlant:
             shape = p.createCollisionShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=c)
             visual = p.createVisualShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=c)
             self.obstacles.append(p.createMultiBody(0, shape, visual, physicsClientId=c))
+        self._obstacle_ids = frozenset(self.obstacles)
         spec = self.vehicle_spec
         self.vehicle = Quadrotor(c, spec) if spec.kind == "quadrotor" else GroundVehicle(c, spec)
         for link in range(-1, p.getNumJoints(self.vehicle.body, physicsClientId=c)):
@@ -78,8 +79,10 @@ class PhysicsPlant:
             u + self.eps * spec.noise_scale * self.rng.standard_normal(u.shape), spec.u_lower, spec.u_upper
         )
         dt = 1.0 / self.world.substep_hz
-        for _ in range(self.substeps):
-            self.vehicle.apply(noisy, dt)
+        every = self.vehicle.update_every
+        for i in range(self.substeps):
+            if i % every == 0:
+                self.vehicle.apply(noisy, dt * min(every, self.substeps - i))
             p.stepSimulation(physicsClientId=self.client)
             self.collided |= self.in_contact()
         self.sim_time += self.substeps * dt
@@ -87,6 +90,5 @@ class PhysicsPlant:
 
     def in_contact(self) -> bool:
         """True while the vehicle touches any obstacle."""
-        return any(
-            p.getContactPoints(self.vehicle.body, ob, physicsClientId=self.client) for ob in self.obstacles
-        )
+        contacts = p.getContactPoints(self.vehicle.body, physicsClientId=self.client)
+        return any(c[2] in self._obstacle_ids for c in contacts)  # c[2]: the other body

@@ -58,6 +58,8 @@ def bicycle_angle(left: float, right: float) -> float:
 class GroundVehicle:
     """Car (4 states) or car with two trailers (6 states) on rear drive and front steering."""
 
+    update_every = 4  # substeps per servo update: motor targets persist, 60 Hz like an RC servo loop
+
     def __init__(self, client: int, spec: VehicleSpec) -> None:
         self.client, self.spec = client, spec
         self.L = spec.params["L"]
@@ -99,7 +101,7 @@ class GroundVehicle:
             )
 
     def apply(self, u: np.ndarray, dt: float) -> None:
-        """One physics substep of the (speed, steering rate) command."""
+        """Set the motors for the next `dt` seconds of the (speed, steering rate) command."""
         v, rate = float(u[0]), float(u[1])
         self.steer = float(np.clip(self.steer + rate * dt, -STEER_LIMIT, STEER_LIMIT))
         self._set_steering(self.steer)
@@ -138,6 +140,8 @@ class GroundVehicle:
 
 class Quadrotor:
     """Body with four rotors ('+' layout: 0 front, 1 left, 2 back, 3 right; 0 and 2 spin CCW)."""
+
+    update_every = 1  # external forces last one substep in PyBullet: reapply every substep
 
     def __init__(self, client: int, spec: VehicleSpec) -> None:
         self.client, self.spec = client, spec
