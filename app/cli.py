@@ -176,8 +176,10 @@ def cmd_sweep(args: argparse.Namespace) -> None:
         print(f"{method:12s} {eps:6.3f} {runs:5d} {mean:12.6g} {median:12.6g} {std:10.4g} {coll:9.3f} "
               f"{goal:6.3f} {replans:8.2f}")  # fmt: skip
     if "nmpc" in methods:
+        small = float(np.median([e for e in grid if e > 0]))
+        low = fingerprint(store, sc.name, max_eps=small)
         for method, (_, _, slope) in fingerprint(store, sc.name).items():
-            print(f"|J_{method} − J_nmpc| ~ ε^{slope:.2f}")
+            print(f"|J_{method} − J_nmpc| ~ ε^{slope:.2f} (all ε), ε^{low[method][2]:.2f} (ε ≤ {small:g})")
     if args.plots:
         for path in write_figures(store, sc, args.plots):
             print(f"wrote {path}")

@@ -48,9 +48,10 @@ def _per_method(store: Store, name: str) -> dict[str, dict[str, np.ndarray]]:
 
 
 def fingerprint(
-    store: Store, name: str, reference: str = "nmpc"
+    store: Store, name: str, reference: str = "nmpc", max_eps: float = np.inf
 ) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
-    """method -> (ε, |mean over paired episodes of J_method − J_ref|, fitted log-log slope)."""
+    """method -> (ε, |mean over paired episodes of J_method − J_ref|, fitted log-log slope), on
+    the noise levels up to `max_eps` (the theory is a small-noise expansion)."""
     ref = store.costs(name, reference)
     out = {}
     for method in store.methods(name):
@@ -64,7 +65,7 @@ def fingerprint(
                 for k in mine[eps]
                 if k in ref[eps] and np.isfinite(mine[eps][k]) and np.isfinite(ref[eps][k])
             ]
-            if eps > 0 and keys:
+            if 0 < eps <= max_eps and keys:
                 eps_list.append(eps)
                 gaps.append(abs(np.mean([mine[eps][k] - ref[eps][k] for k in keys])))
         e, g = np.array(eps_list), np.array(gaps)
