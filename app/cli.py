@@ -1,4 +1,4 @@
-"""`tpfc`: the command line of DESIGN.md (scenarios, plan, mc, bench)."""
+"""`tpfc`: the command line of DESIGN.md (scenarios, plan, mc, run, sim, control, sweep, bench)."""
 
 from __future__ import annotations
 
@@ -8,16 +8,27 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from app.methods import METHODS, make_policy, scenario_guess
 from app.model_plant import ModelPlant
 from app.plots import plot_run
-from app.runner import run_episodes, summarize
-from app.scenarios import ScenarioError, bundled_names, load_scenario
+from app.runner import Episodes, evaluate, run_episodes, summarize
+from app.scenarios import Scenario, ScenarioError, bundled_names, load_scenario
 from controllers.guess import GuessError
 from controllers.planner import PlanningError
+
+GCS_DEFAULT = "udpout:127.0.0.1:14550"  # PX4 SITL's ground-station port
+
+
+class Nominal(NamedTuple):
+    """The plan a run followed (from the policy here, or from the companion's record)."""
+
+    x: np.ndarray
+    u: np.ndarray
+    cost: float
 
 
 def _write_json(path: Path | None, payload: dict[str, object]) -> None:
@@ -101,11 +112,50 @@ def cmd_mc(args: argparse.Namespace) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> None:
+    sc = load_scenario(args.scenario)
+    start = time.perf_counter()
+    if args.link == "mavlink":
+        batch, nominal, wall, extra = _run_linked(sc, args)
+    else:
+        batch, nominal, extra = _run_in_process(sc, args)
+        wall = time.perf_counter() - start
+    summary = {"scenario": sc.name, "seed": args.seed, "nominal_cost": nominal.cost}
+    summary |= summarize(args.method, args.eps, batch, wall)
+    summary |= {
+        "plant": args.plant,
+        "link": args.link,
+        "reached_goal": bool(batch.reached[0]),
+        "collisions": int(batch.collided[0]),
+        "replans": int(batch.replans[0]),
+        "final_state": batch.x[0, -1],
+        "goal_distance_m": float(sc.problem.goal_distance(batch.x[0, -1])),
+    } | extra
+    print(
+        f"{sc.name} {args.method} on {args.plant} (link {args.link}), eps={args.eps} seed={args.seed}: "
+        f"cost {summary['cost_mean']:.6g} "
+        f"(nominal {nominal.cost:.6g}); reached goal {summary['reached_goal']} "
+        f"({summary['goal_distance_m']:.3f} m off), collision {bool(summary['collisions'])}, "
+        f"replans {summary['replans']}, {summary['wall_time_s']:.2f} s"
+    )
+    if "latency_median_s" in extra and extra["latency_median_s"] is not None:
+        print(
+            f"link: state → control latency median {extra['latency_median_s'] * 1e3:.2f} ms, "
+            f"p99 {extra['latency_p99_s'] * 1e3:.2f} ms; dropped {extra['dropped']}; "
+            f"log {args.out / 'vehicle.tlog'}"
+        )
+    _write_json(args.json, summary)
+    args.out.mkdir(parents=True, exist_ok=True)
+    title = f"{sc.name}: {args.method} on {args.plant} ({args.link}), ε = {args.eps}"
+    plot_run(
+        sc.problem, sc.summary_meshes(), nominal.x, nominal.u, args.out / "run.png", batch.x, batch.u, title
+    )
+    _write_json(args.out / "run.json", summary | {"x": batch.x[0], "u": batch.u[0]})
+
+
+def _run_in_process(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nominal, dict[str, object]]:
     from app.physics_plant import SinglePhysics
 
-    sc = load_scenario(args.scenario)
     policy = make_policy(sc, args.method, scenario_guess(sc))
-    start = time.perf_counter()
     policy.plan(sc.problem.x0)
     plant = (
         SinglePhysics(sc, args.eps, args.seed)
@@ -113,29 +163,84 @@ def cmd_run(args: argparse.Namespace) -> None:
         else ModelPlant(sc.problem, args.eps, args.seed)
     )
     batch = run_episodes(sc.problem, policy, plant, [0], progress=sys.stderr.isatty())
-    summary = {"scenario": sc.name, "seed": args.seed, "nominal_cost": policy.nominal.cost}
-    summary |= summarize(args.method, args.eps, batch, time.perf_counter() - start)
-    summary |= {
-        "plant": args.plant,
-        "reached_goal": bool(batch.reached[0]),
-        "collisions": int(batch.collided[0]),
-        "replans": int(batch.replans[0]),
-        "final_state": batch.x[0, -1],
-        "goal_distance_m": float(sc.problem.goal_distance(batch.x[0, -1])),
-    }
-    print(
-        f"{sc.name} {args.method} on {args.plant}, eps={args.eps} seed={args.seed}: "
-        f"cost {summary['cost_mean']:.6g} "
-        f"(nominal {policy.nominal.cost:.6g}); reached goal {summary['reached_goal']} "
-        f"({summary['goal_distance_m']:.3f} m off), collision {bool(summary['collisions'])}, "
-        f"replans {summary['replans']}, {summary['wall_time_s']:.2f} s"
-    )
-    _write_json(args.json, summary)
-    args.out.mkdir(parents=True, exist_ok=True)
     nom = policy.nominal
-    title = f"{sc.name}: {args.method} on {args.plant}, ε = {args.eps}"
-    plot_run(sc.problem, sc.summary_meshes(), nom.x, nom.u, args.out / "run.png", batch.x, batch.u, title)
-    _write_json(args.out / "run.json", summary | {"x": batch.x[0], "u": batch.u[0]})
+    return batch, Nominal(nom.x, nom.u, nom.cost), {}
+
+
+def _run_linked(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nominal, float, dict[str, object]]:
+    from app.mavrun import LinkedRunError, run_linked
+
+    if args.plant != "physics":
+        raise ValueError("--link mavlink drives the physics plant; use --link none for the model plant")
+    run = run_linked(args.scenario, args.method, args.eps, args.seed, args.out, args.gcs, not args.realtime,
+                     args.signing_key)  # fmt: skip
+    v, c = run.vehicle, run.companion
+    if v["end"] != "completed":
+        raise LinkedRunError(f"the episode ended early ({v['end']}) at step {v['steps']}; see {args.out}")
+    X, U = np.array(v["x"])[None], np.array(v["u"])[None]
+    batch = evaluate(sc.problem, X, U, [v["collision_step"] is not None], [c["replans"]], [0], c["online_s"])
+    nominal = Nominal(np.array(c["nominal_x"]), np.array(c["nominal_u"]), float(c["nominal_cost"]))
+    extra = {k: v[k] for k in ("latency_median_s", "latency_p99_s", "dropped", "lockstep")}
+    return batch, nominal, run.wall_time_s, extra
+
+
+def _signing_key(path: Path | None) -> bytes | None:
+    from app.link import read_key
+
+    return None if path is None else read_key(path)
+
+
+def cmd_sim(args: argparse.Namespace) -> None:
+    from app.frames import parse_origin
+    from app.link import Link, Tlog, parse_address
+    from app.vehicle import COMPONENT, SYSTEM, SimOptions, Vehicle
+
+    sc = load_scenario(args.scenario)
+    key = _signing_key(args.signing_key)
+    addresses = [None if args.gcs == "none" else parse_address(args.gcs), parse_address(args.companion)]
+    opts = SimOptions(
+        lockstep=args.lockstep,
+        eps=args.eps,
+        friction=args.friction,
+        seed=args.seed,
+        timeout=args.failsafe_timeout,
+        origin=parse_origin(args.origin),
+        episodes=args.episodes,
+        out=args.out,
+    )
+    tlog = Tlog(args.out / "vehicle.tlog")
+    gcs, companion = (
+        None if a is None else Link(a, SYSTEM, COMPONENT, key, tlog, link_id=i)
+        for i, a in enumerate(addresses)
+    )
+    print(
+        f"tpfc sim: {sc.name} ({sc.problem.model.name}), GCS {args.gcs}, companion {args.companion}, "
+        f"{'lockstep' if args.lockstep else 'real time'}, signing {'on' if key else 'off'}, log {args.out}",
+        file=sys.stderr,
+        flush=True,
+    )
+    try:
+        Vehicle(sc, gcs, companion, opts).run()
+    finally:
+        tlog.close()
+
+
+def cmd_control(args: argparse.Namespace) -> None:
+    from app.companion import COMPONENT, SYSTEM, Companion, ControlOptions
+    from app.link import Link, Tlog, parse_address
+
+    sc = load_scenario(args.scenario)
+    address = parse_address(args.connect)
+    tlog = Tlog(args.tlog) if args.tlog else None
+    link = Link(address, SYSTEM, COMPONENT, _signing_key(args.signing_key), tlog, link_id=2)
+    if address.mode == "udpin":
+        print(f"listening on {link.bound}", flush=True)
+    opts = ControlOptions(method=args.method, arm=args.arm, episodes=args.episodes, out=args.out)
+    try:
+        Companion(sc, link, opts).run()
+    finally:
+        if tlog is not None:
+            tlog.close()
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
@@ -216,14 +321,14 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", type=Path, help="PNG of nominal and closed-loop paths")
     s.set_defaults(func=cmd_mc)
 
-    s = sub.add_parser("run", help="one closed-loop episode (physics or model plant)")
+    s = sub.add_parser("run", help="one closed-loop episode: vehicle and companion over MAVLink by default")
     s.add_argument("scenario")
     s.add_argument("--plant", choices=("model", "physics"), default="physics")
     s.add_argument(
         "--link",
-        choices=("none",),
-        default="none",
-        help="none: policy and plant in one process (the MAVLink link is not built yet)",
+        choices=("mavlink", "none"),
+        default="mavlink",
+        help="mavlink: `tpfc sim` and `tpfc control` as two processes on loopback; none: one process",
     )
     s.add_argument(
         "--method",
@@ -234,8 +339,37 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--eps", type=float, default=0.0)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--json", type=Path)
-    s.add_argument("--out", type=Path, default=Path("out"), help="directory for run.png and run.json")
+    s.add_argument("--out", type=Path, default=Path("out"), help="directory for plots, records and the .tlog")
+    s.add_argument("--gcs", default=GCS_DEFAULT, help="the vehicle's ground-station link (or none)")
+    s.add_argument("--realtime", action="store_true", help="the vehicle on the wall clock, not lockstep")
+    s.add_argument("--signing-key", type=Path, help="sign the link (32 raw bytes or a passphrase)")
     s.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("sim", help="the PyBullet simulator as a MAVLink 2 vehicle")
+    s.add_argument("scenario")
+    s.add_argument("--gcs", default=GCS_DEFAULT, help="ground-station link URL, or none")
+    s.add_argument("--companion", default="udpout:127.0.0.1:14540", help="companion link URL")
+    s.add_argument("--lockstep", action="store_true", help="advance only when the step's control arrives")
+    s.add_argument("--signing-key", type=Path, help="accept only messages signed with this key")
+    s.add_argument("--eps", type=float, default=0.0, help="initial TPFC_EPS (actuator noise)")
+    s.add_argument("--friction", type=float, default=0.9, help="initial SIM_FRICTION")
+    s.add_argument("--seed", type=int, default=0, help="initial SIM_SEED")
+    s.add_argument("--failsafe-timeout", type=float, default=2.0, help="initial FS_TIMEOUT, seconds")
+    s.add_argument("--origin", default="47.397742,8.545594,488", help="LAT,LON,ALT of the local origin")
+    s.add_argument("--episodes", type=int, help="exit after this many episodes (default: serve forever)")
+    s.add_argument("--out", type=Path, default=Path("out/sim"), help="vehicle.tlog and episode-NNN.json")
+    s.set_defaults(func=cmd_sim)
+
+    s = sub.add_parser("control", help="the policy as a MAVLink companion of a vehicle")
+    s.add_argument("--connect", default="udpin:127.0.0.1:14540", help="link URL (udpin:… listens)")
+    s.add_argument("--scenario", required=True, help="the problem to plan (costs, model, obstacles)")
+    s.add_argument("--method", choices=METHODS, default="tpfc-active")
+    s.add_argument("--signing-key", type=Path)
+    s.add_argument("--arm", action="store_true", help="arm the vehicle once planned")
+    s.add_argument("--episodes", type=int, help="exit after this many episodes")
+    s.add_argument("--out", type=Path, help="directory for companion-NNN.json")
+    s.add_argument("--tlog", type=Path, help="log the companion's link here")
+    s.set_defaults(func=cmd_control)
 
     s = sub.add_parser("sweep", help="methods × noise grid × runs into a resumable SQLite store")
     s.add_argument("scenario")
@@ -271,6 +405,7 @@ def main(argv: list[str] | None = None) -> int:
         GuessError,
         ValueError,
         OSError,
+        RuntimeError,
     )
     func: Callable[[argparse.Namespace], None] = args.func
     try:

@@ -73,21 +73,35 @@ def run_episodes(
         online += time.perf_counter() - start
         X[:, t + 1] = plant.step(command)
         U[:, t] = plant.applied
+    replans = np.asarray(policy.stats().get("replans", np.zeros(M, dtype=int)))
+    return evaluate(problem, X, U, plant.collided(np.nan_to_num(X, nan=np.inf)), replans, episodes, online)
+
+
+def evaluate(
+    problem: Problem,
+    X: np.ndarray,
+    U: np.ndarray,
+    collided: np.ndarray,
+    replans: np.ndarray,
+    episodes: Sequence[int],
+    online_s: float,
+) -> Episodes:
+    """Costs, goal and divergence of recorded trajectories (from this runner or a MAVLink vehicle)."""
+    N = problem.N
     diverged = ~np.all(np.isfinite(X), axis=(1, 2))
     with np.errstate(all="ignore"):  # diverged rows hold NaN/inf; they are masked below
         cost = problem.trajectory_cost(np.nan_to_num(X), U)
-        collided = plant.collided(np.nan_to_num(X, nan=np.inf))  # a hit before diverging counts
     cost[diverged] = np.nan
     return Episodes(
         indices=np.asarray(episodes),
         x=X,
         u=U,
         cost=cost,
-        collided=collided,
+        collided=np.asarray(collided, dtype=bool),
         reached=(problem.goal_distance(X[:, N]) < problem.goal_tolerance) & ~diverged,
         diverged=diverged,
-        replans=np.asarray(policy.stats().get("replans", np.zeros(M, dtype=int))),
-        online_s=online,
+        replans=np.asarray(replans),
+        online_s=online_s,
     )
 
 

@@ -281,3 +281,24 @@ def load_scenario(name_or_path: str) -> Scenario:
     scenario = Scenario(spec, path)
     _ = scenario.problem
     return scenario
+
+
+def with_overrides(
+    sc: Scenario,
+    goal: np.ndarray | None = None,
+    u_lower: np.ndarray | None = None,
+    u_upper: np.ndarray | None = None,
+    replan_threshold: float | None = None,
+) -> Scenario:
+    """The scenario with a new goal, control bounds or replan threshold (what a MAVLink mission
+    and parameters change), validated as a file would be."""
+    problem: dict[str, Any] = {}
+    for key, value in (("goal", goal), ("u_lower", u_lower), ("u_upper", u_upper)):
+        if value is not None:
+            problem[key] = [float(v) for v in value]
+    update: dict[str, Any] = {"problem": sc.spec.problem.model_copy(update=problem)}
+    if replan_threshold is not None:
+        update["replan"] = sc.spec.replan.model_copy(update={"threshold": float(replan_threshold)})
+    out = Scenario(sc.spec.model_copy(update=update), sc.path)
+    _ = out.problem
+    return out

@@ -34,8 +34,10 @@ class PhysicsPlant:
         self.sim_time = 0.0
 
     def close(self) -> None:
-        if p.isConnected(self.client):
+        """Disconnect once: PyBullet reuses client ids, so a later close must not hit a new world."""
+        if self.client >= 0 and p.isConnected(self.client):
             p.disconnect(self.client)
+        self.client = -1
 
     def __del__(self) -> None:
         with contextlib.suppress(Exception):  # at interpreter shutdown pybullet may be gone already

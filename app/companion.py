@@ -1,0 +1,291 @@
+"""`tpfc control`: a policy in its own process that flies a vehicle through MAVLink alone.
+
+It waits for the vehicle's heartbeat, reads its parameters (control bounds, period, replan
+threshold) and its mission (the goal, with GPS_GLOBAL_ORIGIN to place it), plans, and tells the
+vehicle which configuration revision it planned for (NAMED_VALUE_INT `PLAN_REV`, matching the
+vehicle's `CFG_REV`; the vehicle refuses to arm otherwise). Armed, it answers every state
+(DEBUG_FLOAT_ARRAY `tpfc_x`) with a SET_ACTUATOR_CONTROL_TARGET stamped with the state's
+`time_usec`, each control divided by its bound magnitude, and reports its cost fraction
+(NAMED_VALUE_FLOAT `COST_FRAC`) and replans (STATUSTEXT). Nothing of `physics/` is imported.
+"""
+
+from __future__ import annotations
+
+import json
+import select
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from app.frames import Origin
+from app.link import Link
+from app.methods import make_policy, scenario_guess
+from app.scenarios import Scenario, with_overrides
+from app.telemetry import STATE_ARRAY, waypoint_goal
+from controllers.guess import GuessError
+from controllers.planner import PlanningError
+from controllers.policy import Policy
+
+SYSTEM, COMPONENT = 1, mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
+VEHICLE = (1, mavlink.MAV_COMP_ID_AUTOPILOT1)
+RETRY_S = 0.5
+
+
+class LinkTimeoutError(RuntimeError):
+    """The vehicle did not answer in time."""
+
+
+@dataclass
+class ControlOptions:
+    method: str = "tpfc-active"
+    arm: bool = False  # arm the vehicle once planned (the demo); otherwise a GCS arms it
+    episodes: int | None = None
+    out: Path | None = None  # companion-NNN.json per episode
+    wait_s: float = 60.0  # for the vehicle's first heartbeat
+    quiet: bool = False
+
+
+class Companion:
+    def __init__(self, sc: Scenario, link: Link, opts: ControlOptions) -> None:
+        self.sc, self.link, self.opts = sc, link, opts
+        self.inbox: deque[mavlink.MAVLink_message] = deque()
+        self.vehicle_armed, self.vehicle_seen, self.cfg_rev = False, -np.inf, -1
+        self.plan_rev = 0
+        self.next_heartbeat = 0.0
+        self.episodes_done = 0
+
+    def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        self.link.send(mavlink.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))
+        if not self.opts.quiet:
+            print(f"tpfc control: {text}", file=sys.stderr, flush=True)
+
+    # --- the link -------------------------------------------------------------------------
+
+    def pump(self, timeout: float) -> None:
+        """Wait up to `timeout` for messages; keep the vehicle's status, queue the rest."""
+        now = time.monotonic()
+        if now >= self.next_heartbeat:
+            self.next_heartbeat = now + 1.0
+            self.link.mav.heartbeat_send(
+                mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                mavlink.MAV_AUTOPILOT_INVALID,
+                0,
+                0,
+                mavlink.MAV_STATE_ACTIVE,
+            )
+            self._send_plan_rev()
+        ready, _, _ = select.select([self.link], [], [], max(0.0, min(timeout, self.next_heartbeat - now)))
+        if not ready:
+            return
+        for msg in self.link.receive():
+            if (msg.get_srcSystem(), msg.get_srcComponent()) != VEHICLE:
+                continue
+            kind = msg.get_type()
+            if kind == "HEARTBEAT":
+                self.vehicle_seen = time.monotonic()
+                self.vehicle_armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            elif kind == "NAMED_VALUE_INT" and msg.name == "CFG_REV":
+                self.cfg_rev = msg.value
+            self.inbox.append(msg)
+
+    def _send_plan_rev(self) -> None:
+        self.link.mav.named_value_int_send(0, b"PLAN_REV", self.plan_rev)
+
+    def await_message(
+        self,
+        match: Callable[[mavlink.MAVLink_message], bool],
+        request: Callable[[], None],
+        what: str,
+        timeout: float = 10.0,
+    ) -> mavlink.MAVLink_message:
+        """Send `request` and wait for a matching message, re-sending every RETRY_S."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            request()
+            retry = time.monotonic() + RETRY_S
+            while time.monotonic() < retry:
+                while self.inbox:
+                    msg = self.inbox.popleft()
+                    if match(msg):
+                        return msg
+                self.pump(retry - time.monotonic())
+        raise LinkTimeoutError(f"the vehicle did not answer {what} within {timeout:g} s")
+
+    # --- configuration and planning -------------------------------------------------------
+
+    def read_params(self) -> dict[str, float]:
+        params: dict[str, float] = {}
+        count = None
+        deadline = time.monotonic() + 10.0
+        self.link.mav.param_request_list_send(*VEHICLE)
+        while count is None or len(params) < count:
+            if time.monotonic() > deadline:
+                raise LinkTimeoutError("the vehicle did not send its parameter list within 10 s")
+            msg = self.await_message(
+                lambda m: m.get_type() == "PARAM_VALUE", lambda: None, "PARAM_VALUE", 2.0
+            )
+            params[msg.param_id] = float(msg.param_value)
+            count = msg.param_count
+        return params
+
+    def read_goal(self) -> np.ndarray:
+        o = self.await_message(
+            lambda m: m.get_type() == "GPS_GLOBAL_ORIGIN",
+            lambda: self.link.mav.command_long_send(
+                *VEHICLE,
+                mavlink.MAV_CMD_REQUEST_MESSAGE,
+                0,
+                mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            ),
+            "GPS_GLOBAL_ORIGIN",
+        )
+        origin = Origin(o.latitude * 1e-7, o.longitude * 1e-7, o.altitude * 1e-3)
+        count = self.await_message(
+            lambda m: m.get_type() == "MISSION_COUNT",
+            lambda: self.link.mav.mission_request_list_send(*VEHICLE, mavlink.MAV_MISSION_TYPE_MISSION),
+            "MISSION_REQUEST_LIST",
+        ).count
+        if count == 0:
+            return self.sc.problem.cost.goal.copy()
+        last = count - 1
+        item = self.await_message(
+            lambda m: m.get_type() == "MISSION_ITEM_INT" and m.seq == last,
+            lambda: self.link.mav.mission_request_int_send(*VEHICLE, last, mavlink.MAV_MISSION_TYPE_MISSION),
+            "MISSION_REQUEST_INT",
+        )
+        self.link.mav.mission_ack_send(
+            *VEHICLE, mavlink.MAV_MISSION_ACCEPTED, mavlink.MAV_MISSION_TYPE_MISSION
+        )
+        return waypoint_goal(self.sc.problem.cost.goal, self.sc.problem.model.name, item, origin)
+
+    def prepare(self) -> tuple[Scenario, Policy] | None:
+        """Read the vehicle's configuration and plan for it; None if planning failed (said why)."""
+        rev = self.cfg_rev
+        params, goal = self.read_params(), self.read_goal()
+        nu = self.sc.problem.model.nu
+        lo = np.array([params[f"CTL_U{i}_MIN"] for i in range(nu)])
+        hi = np.array([params[f"CTL_U{i}_MAX"] for i in range(nu)])
+        if abs(params["CTL_PERIOD"] - self.sc.problem.model.dt) > 1e-6:
+            raise ValueError(
+                f"the vehicle's CTL_PERIOD {params['CTL_PERIOD']:g} s differs from the scenario's "
+                f"dt {self.sc.problem.model.dt:g} s: is it running another scenario?"
+            )
+        sc = with_overrides(
+            self.sc, goal=goal, u_lower=lo, u_upper=hi, replan_threshold=params["TPFC_REPLAN_THR"]
+        )
+        try:
+            policy = make_policy(sc, self.opts.method, scenario_guess(sc))
+            policy.plan(sc.problem.x0)
+        except (PlanningError, GuessError) as err:
+            self.say(f"planning failed: {err}", mavlink.MAV_SEVERITY_ERROR)
+            return None
+        self.plan_rev = rev
+        self._send_plan_rev()
+        self.say(f"planned {self.opts.method}, cost {policy.nominal.cost:.6g}")
+        return sc, policy
+
+    # --- the episodes ---------------------------------------------------------------------
+
+    def run(self) -> None:
+        deadline = time.monotonic() + self.opts.wait_s
+        while self.cfg_rev < 0:  # the vehicle's heartbeat carries its configuration revision
+            if time.monotonic() > deadline:
+                raise LinkTimeoutError(
+                    f"no vehicle heartbeat on {self.link.address} within {self.opts.wait_s:g} s"
+                )
+            self.pump(0.5)
+        ready, tried = None, None
+        while self.opts.episodes is None or self.episodes_done < self.opts.episodes:
+            if ready is None or self.plan_rev != self.cfg_rev:
+                if tried == self.cfg_rev:  # planning failed for this configuration: wait for another
+                    self.pump(0.5)
+                    continue
+                tried = self.cfg_rev
+                ready = self.prepare()
+                self.inbox.clear()
+                continue
+            if not self.vehicle_armed:
+                self._await_arm()
+                continue
+            self.fly(*ready)
+
+    def _await_arm(self) -> None:
+        if self.opts.arm and self.plan_rev == self.cfg_rev:
+            self.next_heartbeat = 0.0  # the vehicle arms only with a companion it has heard
+            self.pump(0.0)
+            self.link.mav.command_long_send(
+                *VEHICLE, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0
+            )
+        until = time.monotonic() + 1.0
+        while not self.vehicle_armed and self.plan_rev == self.cfg_rev and time.monotonic() < until:
+            self.pump(until - time.monotonic())
+
+    def fly(self, sc: Scenario, policy: Policy) -> None:
+        """Answer states with controls until the vehicle disarms."""
+        pb = sc.problem
+        sigma = np.maximum(np.abs(pb.u_lower), np.abs(pb.u_upper))
+        policy.start(1)
+        start, online, steps, replans = time.monotonic(), 0.0, 0, 0
+        self.inbox.clear()
+        while self.vehicle_armed:
+            while self.inbox:
+                msg = self.inbox.popleft()
+                if msg.get_type() != "DEBUG_FLOAT_ARRAY" or msg.name != STATE_ARRAY or msg.array_id >= pb.N:
+                    continue
+                t0 = time.perf_counter()
+                x = np.asarray(msg.data[: pb.model.nx], dtype=float)
+                u = policy.act(msg.array_id, x[None])[0]
+                controls = np.zeros(8)
+                controls[: pb.model.nu] = u / sigma
+                self.link.mav.set_actuator_control_target_send(msg.time_usec, 0, *VEHICLE, controls.tolist())
+                online += time.perf_counter() - t0
+                steps += 1
+                n = int(np.asarray(policy.stats().get("replans", [0]))[0])
+                if n > replans:
+                    replans = n
+                    self.say(f"replanned at step {msg.array_id} ({n} so far)")
+                fraction = getattr(policy, "cost_fraction", None)
+                if fraction is not None and msg.array_id > 0:
+                    value = float(fraction(msg.array_id, x[None])[0])
+                    self.link.mav.named_value_float_send(
+                        msg.time_usec // 1000 & 0xFFFFFFFF, b"COST_FRAC", value
+                    )
+            self.pump(0.2)
+        self._write(sc, policy, steps, online, time.monotonic() - start)
+        self.episodes_done += 1
+
+    def _write(self, sc: Scenario, policy: Policy, steps: int, online: float, wall: float) -> None:
+        if self.opts.out is None:
+            return
+        stats = policy.stats()
+        record = {
+            "scenario": sc.name,
+            "method": self.opts.method,
+            "goal": sc.problem.cost.goal.tolist(),
+            "nominal_cost": policy.nominal.cost,
+            "nominal_x": policy.nominal.x.tolist(),
+            "nominal_u": policy.nominal.u.tolist(),
+            "steps": steps,
+            "online_s": online,
+            "wall_time_s": wall,
+            "replans": int(np.asarray(stats.get("replans", [0]))[0]),
+            "replan_failures": int(np.asarray(stats.get("replan_failures", [0]))[0]),
+            "dropped": dict(self.link.dropped),
+        }
+        path = self.opts.out / f"companion-{self.episodes_done:03d}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(record))
+        tmp.replace(path)
