@@ -89,7 +89,10 @@ class Companion:
             kind = msg.get_type()
             if kind == "HEARTBEAT":
                 self.vehicle_seen = time.monotonic()
-                self.vehicle_armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                if armed and not self.vehicle_armed:
+                    self.inbox.clear()  # a new episode: what came before it is stale
+                self.vehicle_armed = armed
             elif kind == "NAMED_VALUE_INT" and msg.name == "CFG_REV":
                 self.cfg_rev = msg.value
             self.inbox.append(msg)
@@ -238,7 +241,6 @@ class Companion:
         sigma = np.maximum(np.abs(pb.u_lower), np.abs(pb.u_upper))
         policy.start(1)
         start, online, steps, replans = time.monotonic(), 0.0, 0, 0
-        self.inbox.clear()
         while self.vehicle_armed:
             while self.inbox:
                 msg = self.inbox.popleft()

@@ -31,6 +31,8 @@ class Snapshot:
     rotor_speeds: np.ndarray | None
     origin: Origin
     sensors_ok: bool
+    refused: int = 0  # messages dropped for their signature (unsigned, forged, replayed)
+    malformed: int = 0  # malformed or truncated datagrams
 
     @property
     def boot_ms(self) -> int:
@@ -44,9 +46,15 @@ def _f32(values: np.ndarray, size: int) -> list[float]:
 
 
 def sys_status(s: Snapshot) -> mavlink.MAVLink_message:
+    """Link health rides in the error counters: errors_count1 signature refusals, errors_count2
+    malformed datagrams, errors_comm both (each saturating at 65535)."""
     sensors = mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_GPS
     health = sensors if s.sensors_ok else 0
-    return mavlink.MAVLink_sys_status_message(sensors, sensors, health, 0, 12600, -1, -1, 0, 0, 0, 0, 0, 0)
+    refused, malformed = min(s.refused, 0xFFFF), min(s.malformed, 0xFFFF)
+    total = min(s.refused + s.malformed, 0xFFFF)
+    return mavlink.MAVLink_sys_status_message(
+        sensors, sensors, health, 0, 12600, -1, -1, 0, total, refused, malformed, 0, 0
+    )
 
 
 def attitude(s: Snapshot) -> mavlink.MAVLink_message:

@@ -186,6 +186,10 @@ class Vehicle:
             rotor_speeds=None if speeds is None else np.asarray(speeds),
             origin=self.opts.origin,
             sensors_ok=bool(np.all(np.isfinite(self.x))),
+            refused=sum(
+                lk.dropped[r] for lk in self.links for r in ("unsigned", "bad_signature", "replayed")
+            ),
+            malformed=sum(lk.dropped[r] for lk in self.links for r in ("malformed", "truncated")),
         )
 
     def _telemetry(self, clock: float) -> None:

@@ -93,12 +93,15 @@ def test_errors_are_one_line_on_stderr_with_a_non_zero_exit(tmp_path: Path) -> N
     assert out.returncode == 2 and "--runs" in out.stderr
 
 
-# Scenario tests: one closed-loop episode on PyBullet per vehicle, at a stated noise level.
+# Scenario tests: one closed-loop episode per vehicle, PyBullet behind a MAVLink vehicle process and
+# the policy in a companion process (lockstep, loopback), at a stated noise level.
 PHYSICS_RUNS = [("car", "0.1"), ("trailers", "0.05"), ("quadrotor", "0.05")]
 
 
 @pytest.mark.parametrize(("name", "eps"), PHYSICS_RUNS)
-def test_run_on_physics_reaches_the_goal_without_collision(tmp_path: Path, name: str, eps: str) -> None:
+def test_run_over_mavlink_on_physics_reaches_the_goal_without_collision(
+    tmp_path: Path, name: str, eps: str
+) -> None:
     out = tpfc(
         "run",
         name,
@@ -110,10 +113,14 @@ def test_run_on_physics_reaches_the_goal_without_collision(tmp_path: Path, name:
         str(tmp_path / "r.json"),
         "--out",
         str(tmp_path / "out"),
+        "--gcs",
+        "none",
     )
     assert out.returncode == 0, out.stderr
     summary = json.loads((tmp_path / "r.json").read_text())
-    assert summary["plant"] == "physics" and summary["runs"] == 1
+    assert summary["plant"] == "physics" and summary["link"] == "mavlink" and summary["runs"] == 1
+    assert summary["lockstep"] is True and 0 < summary["latency_median_s"] <= summary["latency_p99_s"]
+    assert (tmp_path / "out" / "vehicle.tlog").stat().st_size > 0
     assert summary["reached_goal"] is True and summary["collisions"] == 0, summary
     assert isinstance(summary["replans"], int)
     assert "replans" in out.stdout and (tmp_path / "out" / "run.png").is_file()

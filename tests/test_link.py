@@ -1,0 +1,170 @@
+"""The MAVLink link on real UDP sockets (127.0.0.1): addresses, keys, per-datagram parsing, signing."""
+
+from __future__ import annotations
+
+import hashlib
+import random
+import select
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
+
+from app.frames import Origin, model_pose, yaw_enu_to_ned
+from app.link import Address, Link, Tlog, parse_address, read_key, signing_now
+from app.params import ParamError, Params
+from app.scenarios import load_scenario
+from app.telemetry import goal_item, item_to_enu
+
+KEY = hashlib.sha256(b"correct horse").digest()
+
+
+def receive(link: Link, want: int = 1, timeout: float = 2.0) -> list[mavlink.MAVLink_message]:
+    """Messages on `link` until `want` have arrived or `timeout` passed (bounded)."""
+    out: list[mavlink.MAVLink_message] = []
+    for _ in range(int(timeout / 0.05)):
+        if len(out) >= want:
+            break
+        select.select([link], [], [], 0.05)
+        out.extend(link.receive())
+    return out
+
+
+def pair(key_a: bytes | None = None, key_b: bytes | None = None) -> tuple[Link, Link]:
+    """A listening link and a link sending to it, both on ephemeral loopback ports."""
+    server = Link(Address("udpin", "127.0.0.1", 0), 1, 1, key_a)
+    client = Link(Address("udpout", "127.0.0.1", server.bound.port), 255, 190, key_b)
+    return server, client
+
+
+def heartbeat(link: Link) -> None:
+    link.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+
+def test_addresses_parse_and_bad_ones_say_what_is_wrong() -> None:
+    assert parse_address("udpout:127.0.0.1:14550") == Address("udpout", "127.0.0.1", 14550)
+    assert parse_address("udp:127.0.0.1:14540").mode == "udpin"
+    for bad, words in [("tcp:1.2.3.4:5", "expected"), ("udpin:h:x", "not a number"), ("udpout:h:0", "range")]:
+        with pytest.raises(ValueError, match=words):
+            parse_address(bad)
+
+
+def test_signing_keys_are_raw_32_bytes_or_a_passphrases_sha256(tmp_path: Path) -> None:
+    raw = bytes(range(32))
+    (tmp_path / "raw").write_bytes(raw)
+    (tmp_path / "phrase").write_text("  correct horse\n")
+    (tmp_path / "empty").write_text(" \n")
+    assert read_key(tmp_path / "raw") == raw
+    assert read_key(tmp_path / "phrase") == KEY
+    with pytest.raises(ValueError, match="empty"):
+        read_key(tmp_path / "empty")
+    with pytest.raises(ValueError, match="missing"):
+        read_key(tmp_path / "missing")
+
+
+def test_garbage_in_one_datagram_never_swallows_the_message_in_the_next() -> None:
+    server, client = pair()
+    heartbeat(client)
+    assert receive(server)[0].get_type() == "HEARTBEAT"
+    raw_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    good = mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(mavlink.MAVLink(None, 255, 190))
+    raw_sock.sendto(good[:9], ("127.0.0.1", server.bound.port))  # a header that promises more bytes
+    raw_sock.sendto(good, ("127.0.0.1", server.bound.port))
+    raw_sock.sendto(bytes([0xFD]) + random.Random(1).randbytes(200), ("127.0.0.1", server.bound.port))
+    raw_sock.sendto(good, ("127.0.0.1", server.bound.port))
+    raw_sock.sendto(b"hello" + good[:-1] + bytes([good[-1] ^ 0xFF]), ("127.0.0.1", server.bound.port))
+    raw_sock.sendto(good, ("127.0.0.1", server.bound.port))
+    got = receive(server, want=3)
+    assert [m.get_type() for m in got] == ["HEARTBEAT"] * 3
+    assert server.dropped["truncated"] == 2 and server.dropped["malformed"] >= 2  # prefix, CRC
+    raw_sock.close()
+
+
+def test_signing_accepts_the_key_and_drops_unsigned_forged_and_replayed_messages() -> None:
+    server, signed = pair(KEY, KEY)
+    unsigned = Link(Address("udpout", "127.0.0.1", server.bound.port), 255, 191)
+    forger = Link(Address("udpout", "127.0.0.1", server.bound.port), 255, 192, hashlib.sha256(b"x").digest())
+    heartbeat(signed)
+    assert len(receive(server)) == 1
+    heartbeat(unsigned)
+    heartbeat(forger)
+    assert receive(server, timeout=0.3) == []
+    assert server.dropped["unsigned"] == 1 and server.dropped["bad_signature"] == 1
+    # replay: the same signed bytes again
+    capture = Link(Address("udpin", "127.0.0.1", 0), 1, 1, KEY)
+    copier = Link(Address("udpout", "127.0.0.1", capture.bound.port), 255, 190, KEY)
+    heartbeat(copier)
+    (msg,) = receive(capture)
+    replay_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    replay_sock.sendto(bytes(msg.get_msgbuf()), ("127.0.0.1", capture.bound.port))
+    assert receive(capture, timeout=0.3) == [] and capture.dropped["replayed"] == 1
+    heartbeat(copier)  # a fresh signature with a newer timestamp is fine
+    assert len(receive(capture)) == 1
+    # a stream that appears with a timestamp more than a minute old is a replay too
+    stale = Link(Address("udpout", "127.0.0.1", capture.bound.port), 255, 193, KEY)
+    stale.mav.signing.timestamp = signing_now() - 7_000_000
+    heartbeat(stale)
+    assert receive(capture, timeout=0.3) == [] and capture.dropped["replayed"] == 2
+    replay_sock.close()
+
+
+def test_the_tlog_holds_every_message_in_and_out_for_pymavlink(tmp_path: Path) -> None:
+    tlog = Tlog(tmp_path / "x.tlog")
+    server = Link(Address("udpin", "127.0.0.1", 0), 1, 1, tlog=tlog)
+    client = Link(Address("udpout", "127.0.0.1", server.bound.port), 255, 190)
+    heartbeat(client)
+    receive(server)
+    server.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"hello")
+    tlog.close()
+    log = mavutil.mavlink_connection(str(tmp_path / "x.tlog"))
+    kinds = []
+    while (m := log.recv_match()) is not None:
+        kinds.append(m.get_type())
+    assert kinds == ["HEARTBEAT", "STATUSTEXT"]
+
+
+def test_frames_convert_enu_flu_to_ned_frd() -> None:
+    assert yaw_enu_to_ned(0.0) == pytest.approx(np.pi / 2)  # facing east
+    x = np.array([1.0, 2.0, np.pi / 2, 0.1])  # car at east 1, north 2, facing north
+    pose = model_pose("car", x, x - [0.0, 0.1, 0.0, 0.0], 0.1)
+    assert pose.position == pytest.approx([2.0, 1.0, 0.0])
+    assert pose.velocity == pytest.approx([1.0, 0.0, 0.0])  # moving north at 1 m/s
+    assert pose.euler[2] == pytest.approx(0.0, abs=1e-12)  # heading north
+    q = np.zeros(12)
+    q[2], q[3], q[4], q[11] = 1.5, 0.1, 0.2, 0.3  # up 1.5 m, rolled, pitched, yawing left
+    pose = model_pose("quadrotor", q, q, 0.1)
+    assert pose.position[2] == pytest.approx(-1.5)
+    assert pose.euler[0] == pytest.approx(0.1) and pose.euler[1] == pytest.approx(-0.2)
+    assert pose.rates[2] == pytest.approx(-0.3)
+
+
+def test_a_goal_survives_the_mission_round_trip_to_a_centimetre() -> None:
+    origin = Origin()
+    item = goal_item(np.array([5.0, 4.0, 1.5]), 0.3, origin)
+    enu, yaw = item_to_enu(item, origin)
+    assert enu == pytest.approx([5.0, 4.0, 1.5], abs=0.01) and yaw == pytest.approx(0.3, abs=1e-6)
+    item.command = mavlink.MAV_CMD_NAV_LOITER_UNLIM
+    with pytest.raises(ValueError, match="NAV_WAYPOINT"):
+        item_to_enu(item, origin)
+
+
+def test_parameters_refuse_out_of_range_read_only_and_armed_changes_with_the_reason() -> None:
+    params = Params(load_scenario("car"), eps=0.0, friction=0.9, seed=0, timeout=2.0)
+    params.set("TPFC_EPS", 0.2, armed=False)
+    assert params["TPFC_EPS"] == 0.2
+    cases = [
+        ("TPFC_EPS", 5.0, False, "outside"),
+        ("TPFC_EPS", float("nan"), False, "outside"),
+        ("CTL_PERIOD", 0.2, False, "read-only"),
+        ("SIM_FRICTION", 0.5, True, "disarmed"),
+        ("CTL_U0_MAX", 0.9, False, "outside"),  # wider than the scenario's 0.7
+        ("NOPE", 1.0, False, "no such"),
+    ]
+    for name, value, armed, words in cases:
+        with pytest.raises(ParamError, match=words):
+            params.set(name, value, armed)
+    params.set("CTL_U0_MAX", 0.5, armed=False)
+    assert params.bounds()[1][0] == 0.5 and params["TPFC_EPS"] == 0.2

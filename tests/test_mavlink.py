@@ -1,0 +1,264 @@
+"""The MAVLink application end to end: `tpfc sim` and `tpfc control` as real processes, a pymavlink
+ground station on real UDP sockets (127.0.0.1, ephemeral ports), every wait bounded."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import random
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
+
+from app.link import read_key
+
+PASSPHRASE = "tpfc test key"
+
+
+def cli(*args: str, **kw: object) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "app.cli", *args], text=True, **kw)  # type: ignore[call-overload]
+
+
+def ground_station(key: bytes | None = None) -> mavutil.mavudp:
+    gcs = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255, source_component=190)
+    if key is not None:
+        gcs.setup_signing(key, sign_outgoing=True)
+    return gcs
+
+
+def wait_for(
+    gcs: mavutil.mavudp, kind: str, cond: Callable[[mavlink.MAVLink_message], bool] = lambda m: True,
+    timeout: float = 60.0,
+) -> mavlink.MAVLink_message:  # fmt: skip
+    """The first `kind` message from the vehicle meeting `cond`, or fail after `timeout` seconds."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        msg = gcs.recv_match(type=kind, blocking=True, timeout=0.2)
+        if msg is not None and msg.get_srcSystem() == 1 and cond(msg):
+            return msg
+    raise AssertionError(f"no {kind} within {timeout} s")
+
+
+def armed(m: mavlink.MAVLink_message) -> bool:
+    return m.get_srcComponent() == 1 and bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+
+
+def arm_until_accepted(gcs: mavutil.mavudp, timeout: float = 120.0) -> None:
+    """Arm, retrying while the vehicle refuses because the companion is still planning."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+        ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=1.0)
+        if ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED:
+            return
+        time.sleep(0.5)
+    raise AssertionError("the vehicle never accepted arming")
+
+
+@contextlib.contextmanager
+def flight(
+    tmp: Path, scenario: str, gcs: mavutil.mavudp, sim_args: tuple[str, ...] = (),
+    control_args: tuple[str, ...] = (),
+) -> Iterator[tuple[subprocess.Popen[str], subprocess.Popen[str]]]:  # fmt: skip
+    """Companion (listening on an ephemeral port) and lockstep vehicle, killed on the way out."""
+    companion = cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario,
+                    "--episodes", "1", "--out", str(tmp), *control_args,
+                    stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)  # fmt: skip
+    vehicle = None
+    try:
+        port = companion.stdout.readline().strip().rsplit(":", 1)[1]
+        gcs_port = gcs.port.getsockname()[1]
+        vehicle = cli("sim", scenario, "--lockstep", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
+                      "--companion", f"udpout:127.0.0.1:{port}", "--episodes", "1", "--out", str(tmp),
+                      *sim_args, stderr=subprocess.DEVNULL)  # fmt: skip
+        yield vehicle, companion
+    finally:
+        for proc in (companion, vehicle):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+            if proc is not None:
+                proc.wait(timeout=30)
+
+
+def run_car(out: Path, *extra: str) -> subprocess.Popen[str]:
+    return cli("run", "car", "--eps", "0.1", "--gcs", "none", "--out", str(out), *extra,
+               stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> np.ndarray:
+    """One clean lockstep car episode (ε = 0.1, seed 0): the trajectory others must reproduce."""
+    out = tmp_path_factory.mktemp("reference")
+    proc = run_car(out)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    return np.array(json.loads((out / "episode-000.json").read_text())["x"])
+
+
+def test_a_ground_station_sets_parameters_uploads_a_goal_arms_and_sees_it_reached(tmp_path: Path) -> None:
+    gcs = ground_station()
+    with flight(tmp_path, "car", gcs) as (vehicle, companion):
+        hb = wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1)
+        assert hb.type == mavlink.MAV_TYPE_GROUND_ROVER and hb.autopilot == mavlink.MAV_AUTOPILOT_GENERIC
+        gcs.target_system, gcs.target_component = 1, 1
+        gcs.mav.param_request_list_send(1, 1)
+        first = wait_for(gcs, "PARAM_VALUE")
+        names = {first.param_id} | {
+            wait_for(gcs, "PARAM_VALUE").param_id for _ in range(first.param_count - 1)
+        }
+        assert {
+            "TPFC_EPS",
+            "SIM_FRICTION",
+            "TPFC_REPLAN_THR",
+            "CTL_U0_MAX",
+            "CTL_PERIOD",
+            "FS_TIMEOUT",
+        } <= names
+        gcs.mav.param_set_send(1, 1, b"TPFC_EPS", 0.05, mavlink.MAV_PARAM_TYPE_REAL32)
+        assert wait_for(gcs, "PARAM_VALUE", lambda m: m.param_id == "TPFC_EPS").param_value == pytest.approx(
+            0.05
+        )
+        gcs.mav.param_set_send(1, 1, b"TPFC_EPS", 7.0, mavlink.MAV_PARAM_TYPE_REAL32)
+        refused = wait_for(gcs, "STATUSTEXT", lambda m: "TPFC_EPS" in m.text)
+        assert "outside" in refused.text
+        assert wait_for(gcs, "PARAM_VALUE", lambda m: m.param_id == "TPFC_EPS").param_value == pytest.approx(
+            0.05
+        )
+        # the goal, moved 0.3 m west of the scenario's (5, 5), as a local NED waypoint
+        gcs.mav.mission_count_send(1, 1, 1, mavlink.MAV_MISSION_TYPE_MISSION)
+        req = wait_for(gcs, "MISSION_REQUEST_INT")
+        assert req.seq == 0
+        local, waypoint = mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_CMD_NAV_WAYPOINT
+        gcs.mav.mission_item_int_send(
+            1, 1, 0, local, waypoint, 0, 1, 0, 0, 0, float("nan"), 50000, 47000, 0.0
+        )
+        assert wait_for(gcs, "MISSION_ACK").type == mavlink.MAV_MISSION_ACCEPTED
+        gcs.mav.mission_request_list_send(1, 1)
+        assert wait_for(gcs, "MISSION_COUNT").count == 1
+        gcs.mav.mission_request_int_send(1, 1, 0)
+        item = wait_for(gcs, "MISSION_ITEM_INT")
+        assert item.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        arm_until_accepted(gcs)
+        wait_for(gcs, "HEARTBEAT", armed, timeout=5)
+        pos, done = None, None
+        for _ in range(3000):  # watch the position until the vehicle says how the episode ended
+            msg = gcs.recv_match(type=["LOCAL_POSITION_NED", "STATUSTEXT"], blocking=True, timeout=0.1)
+            if msg is not None and msg.get_type() == "LOCAL_POSITION_NED":
+                pos = msg
+            elif msg is not None and ("goal reached" in msg.text or "episode over" in msg.text):
+                done = msg.text
+                break
+        assert done is not None and "goal reached" in done and pos is not None
+        assert vehicle.wait(timeout=30) == 0 and companion.wait(timeout=30) == 0
+    record = json.loads((tmp_path / "episode-000.json").read_text())
+    assert record["eps"] == pytest.approx(0.05) and record["goal"][:2] == pytest.approx([4.7, 5.0])
+    assert record["collision_step"] is None and record["goal_distance_m"] < 0.2
+    assert np.hypot(pos.x - 5.0, pos.y - 4.7) < 0.2  # NED: north 5, east 4.7
+
+
+def test_the_same_lockstep_run_twice_gives_the_same_trajectory(tmp_path: Path, reference: np.ndarray) -> None:
+    proc = run_car(tmp_path)
+    out, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    x = np.array(json.loads((tmp_path / "episode-000.json").read_text())["x"])
+    assert x.shape == reference.shape and np.array_equal(x, reference)
+    assert "latency median" in out and (tmp_path / "vehicle.tlog").stat().st_size > 0
+
+
+def test_killing_the_companion_mid_flight_triggers_hover_then_land_within_the_timeout(tmp_path: Path) -> None:
+    gcs = ground_station()
+    timeout = 0.5
+    with flight(tmp_path, "quadrotor", gcs, ("--failsafe-timeout", str(timeout)), ("--arm",)) as (
+        vehicle,
+        comp,
+    ):
+        wait_for(gcs, "HEARTBEAT", armed, timeout=120)
+        wait_for(gcs, "LOCAL_POSITION_NED", lambda m: m.z < -0.5)  # climbing (NED z is down)
+        comp.kill()
+        killed = time.monotonic()
+        wait_for(gcs, "STATUSTEXT", lambda m: m.text.startswith("failsafe"), timeout=10)
+        assert time.monotonic() - killed < timeout + 1.0  # the timeout, plus slack for a loaded machine
+        hb = wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1, timeout=5)
+        assert hb.system_status == mavlink.MAV_STATE_CRITICAL
+        wait_for(gcs, "STATUSTEXT", lambda m: "landed, disarmed" in m.text, timeout=30)
+        assert vehicle.wait(timeout=30) == 0
+    record = json.loads((tmp_path / "episode-000.json").read_text())
+    assert record["end"] == "failsafe" and record["failsafe_step"] is not None
+    z = np.array(record["x"])[:, 2]
+    assert z[record["failsafe_step"]] > 0.5 and z[-1] < 0.15 and record["collision_step"] is None
+
+
+def test_with_signing_an_unsigned_arm_is_dropped_and_a_signed_one_accepted(tmp_path: Path) -> None:
+    key_file = tmp_path / "key"
+    key_file.write_text(PASSPHRASE + "\n")
+    key = read_key(key_file)
+    gcs = ground_station()  # no key yet: it can read signed messages but its own are unsigned
+    signing = ("--signing-key", str(key_file))
+    with flight(tmp_path, "car", gcs, signing, signing) as (vehicle, _):
+        wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1)
+        wait_for(gcs, "NAMED_VALUE_INT", lambda m: m.name == "PLAN_REV" and m.value > 0, timeout=120)
+        for _ in range(3):
+            gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+        assert gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=1.5) is None
+        status = wait_for(gcs, "SYS_STATUS", lambda m: m.errors_count1 >= 3, timeout=5)
+        assert status.errors_comm >= 3
+        hb = wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1)
+        assert not armed(hb)
+        gcs.setup_signing(key, sign_outgoing=True)
+        arm_until_accepted(gcs, timeout=10)
+        wait_for(gcs, "HEARTBEAT", armed, timeout=5)
+        gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 0, 0, 0, 0, 0, 0)
+        assert wait_for(gcs, "COMMAND_ACK").result == mavlink.MAV_RESULT_ACCEPTED
+        assert vehicle.wait(timeout=30) == 0
+    record = json.loads((tmp_path / "episode-000.json").read_text())
+    assert record["dropped"]["gcs"]["unsigned"] >= 3 and record["end"] == "disarmed by command"
+
+
+def test_a_burst_of_random_and_mutated_packets_leaves_the_vehicle_answering_and_the_episode_unharmed(
+    tmp_path: Path, reference: np.ndarray
+) -> None:
+    gcs = ground_station()
+    rng = random.Random(7)
+    with flight(tmp_path, "car", gcs, ("--eps", "0.1"), ("--arm",)) as (vehicle, _):
+        wait_for(gcs, "HEARTBEAT", armed, timeout=120)
+        sock, (addr,) = gcs.port, gcs.clients  # the vehicle's address, learnt from its datagrams
+        probe = mavlink.MAVLink(None, 255, 190)
+        answers = 0
+        for _ in range(20):
+            for _ in range(20):
+                sock.sendto(rng.randbytes(rng.randint(1, 300)), addr)
+                good = bytearray(
+                    mavlink.MAVLink_param_request_read_message(1, 1, b"TPFC_EPS", -1).pack(probe)
+                )
+                for _ in range(rng.randint(1, 4)):
+                    good[rng.randrange(len(good))] ^= 1 << rng.randrange(8)
+                sock.sendto(bytes(good[: rng.randint(1, len(good))]), addr)
+            gcs.mav.param_request_read_send(1, 1, b"SIM_SEED", -1)
+            with contextlib.suppress(AssertionError):
+                answers += (
+                    wait_for(gcs, "PARAM_VALUE", lambda m: m.param_id == "SIM_SEED", timeout=2) is not None
+                )
+        assert answers >= 18  # UDP may lose a datagram; the vehicle must keep answering
+        done = wait_for(gcs, "STATUSTEXT", lambda m: "goal reached" in m.text or "episode over" in m.text)
+        assert "goal reached" in done.text
+        assert vehicle.wait(timeout=30) == 0
+    record = json.loads((tmp_path / "episode-000.json").read_text())
+    dropped = record["dropped"]["gcs"]
+    assert dropped.get("malformed", 0) + dropped.get("truncated", 0) >= 300
+    assert np.array_equal(np.array(record["x"]), reference)  # lockstep: the very same trajectory
+
+
+def test_the_companion_imports_nothing_of_physics() -> None:
+    code = (
+        "import sys, app.companion, app.cli; "
+        "bad = [m for m in sys.modules if m == 'pybullet' or m.split('.')[0] == 'physics']; "
+        "assert not bad, bad"
+    )
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120).returncode == 0
