@@ -8,19 +8,20 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from app.methods import METHODS, make_policy, scenario_guess
-from app.model_plant import ModelPlant
-from app.plots import plot_run
-from app.runner import Episodes, evaluate, run_episodes, summarize
-from app.scenarios import Scenario, ScenarioError, bundled_names, load_scenario
-from controllers.guess import GuessError
-from controllers.planner import PlanningError
+from app.method_names import METHODS
+
+if TYPE_CHECKING:
+    from app.runner import Episodes
+    from app.scenarios import Scenario
+
+# Commands import what they use when they run: `tpfc control` must print its port at once.
 
 GCS_DEFAULT = "udpout:127.0.0.1:14550"  # PX4 SITL's ground-station port
+COMPANION_COMPONENT = 191  # MAV_COMP_ID_ONBOARD_COMPUTER
 
 
 class Nominal(NamedTuple):
@@ -49,12 +50,18 @@ def _jsonable(obj: object) -> object:
 
 
 def cmd_scenarios(args: argparse.Namespace) -> None:
+    from app.scenarios import bundled_names, load_scenario
+
     for name in bundled_names():
         sc = load_scenario(name)
         print(f"{name:16s} {sc.spec.model.name:10s} N={sc.spec.problem.N:<4d} {sc.spec.description}")
 
 
 def cmd_plan(args: argparse.Namespace) -> None:
+    from app.methods import make_policy, scenario_guess
+    from app.plots import plot_run
+    from app.scenarios import load_scenario
+
     sc = load_scenario(args.scenario)
     guess = scenario_guess(sc)
     policy = make_policy(sc, "tpfc", guess)
@@ -88,6 +95,12 @@ def cmd_plan(args: argparse.Namespace) -> None:
 
 
 def cmd_mc(args: argparse.Namespace) -> None:
+    from app.methods import make_policy, scenario_guess
+    from app.model_plant import ModelPlant
+    from app.plots import plot_run
+    from app.runner import run_episodes, summarize
+    from app.scenarios import load_scenario
+
     sc = load_scenario(args.scenario)
     policy = make_policy(sc, args.method, scenario_guess(sc))
     start = time.perf_counter()
@@ -112,6 +125,10 @@ def cmd_mc(args: argparse.Namespace) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> None:
+    from app.plots import plot_run
+    from app.runner import summarize
+    from app.scenarios import load_scenario
+
     sc = load_scenario(args.scenario)
     start = time.perf_counter()
     if args.link == "mavlink":
@@ -153,7 +170,10 @@ def cmd_run(args: argparse.Namespace) -> None:
 
 
 def _run_in_process(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nominal, dict[str, object]]:
+    from app.methods import make_policy, scenario_guess
+    from app.model_plant import ModelPlant
     from app.physics_plant import SinglePhysics
+    from app.runner import run_episodes
 
     policy = make_policy(sc, args.method, scenario_guess(sc))
     policy.plan(sc.problem.x0)
@@ -169,6 +189,7 @@ def _run_in_process(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, N
 
 def _run_linked(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nominal, float, dict[str, object]]:
     from app.mavrun import LinkedRunError, run_linked
+    from app.runner import evaluate
 
     if args.plant != "physics":
         raise ValueError("--link mavlink drives the physics plant; use --link none for the model plant")
@@ -193,6 +214,7 @@ def _signing_key(path: Path | None) -> bytes | None:
 def cmd_sim(args: argparse.Namespace) -> None:
     from app.frames import parse_origin
     from app.link import Link, Tlog, parse_address
+    from app.scenarios import load_scenario
     from app.vehicle import COMPONENT, SYSTEM, SimOptions, Vehicle
 
     sc = load_scenario(args.scenario)
@@ -226,18 +248,19 @@ def cmd_sim(args: argparse.Namespace) -> None:
 
 
 def cmd_control(args: argparse.Namespace) -> None:
-    from app.companion import COMPONENT, SYSTEM, Companion, ControlOptions
     from app.link import Link, Tlog, parse_address
 
-    sc = load_scenario(args.scenario)
     address = parse_address(args.connect)
     tlog = Tlog(args.tlog) if args.tlog else None
-    link = Link(address, SYSTEM, COMPONENT, _signing_key(args.signing_key), tlog, link_id=2)
+    link = Link(address, 1, COMPANION_COMPONENT, _signing_key(args.signing_key), tlog, link_id=2)
     if address.mode == "udpin":
-        print(f"listening on {link.bound}", flush=True)
+        print(f"listening on {link.bound}", flush=True)  # before the solver imports: `tpfc run` waits
+    from app.companion import Companion, ControlOptions
+    from app.scenarios import load_scenario
+
     opts = ControlOptions(method=args.method, arm=args.arm, episodes=args.episodes, out=args.out)
     try:
-        Companion(sc, link, opts).run()
+        Companion(load_scenario(args.scenario), link, opts).run()
     finally:
         if tlog is not None:
             tlog.close()
@@ -245,6 +268,7 @@ def cmd_control(args: argparse.Namespace) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> None:
     from app.figures import fingerprint, write_figures
+    from app.scenarios import load_scenario
     from app.sweep import parse_grid, sweep
 
     sc = load_scenario(args.scenario)
@@ -293,6 +317,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> None:
     from app.bench import bench
+    from app.scenarios import load_scenario
 
     result = bench(load_scenario(args.scenario), args.methods.split(","), args.runs, args.eps, args.seed)
     _write_json(args.json, result)
@@ -399,14 +424,8 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "runs", 1) < 1:
         print("tpfc: error: --runs must be at least 1", file=sys.stderr)
         return 2
-    handled: tuple[type[Exception], ...] = (
-        ScenarioError,
-        PlanningError,
-        GuessError,
-        ValueError,
-        OSError,
-        RuntimeError,
-    )
+    # scenario errors are ValueErrors; planning, guess and link failures RuntimeErrors
+    handled: tuple[type[Exception], ...] = (ValueError, OSError, RuntimeError)
     func: Callable[[argparse.Namespace], None] = args.func
     try:
         func(args)

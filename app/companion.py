@@ -32,9 +32,14 @@ from controllers.guess import GuessError
 from controllers.planner import PlanningError
 from controllers.policy import Policy
 
-SYSTEM, COMPONENT = 1, mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
 VEHICLE = (1, mavlink.MAV_COMP_ID_AUTOPILOT1)
 RETRY_S = 0.5
+GOAL_SNAP_M = 0.02
+
+
+def _snap(value: float, scenario_value: float) -> float:
+    """Parameters travel as float32: one that rounds to the scenario's value is that value."""
+    return float(scenario_value) if np.float32(value) == np.float32(scenario_value) else value
 
 
 class LinkTimeoutError(RuntimeError):
@@ -59,6 +64,7 @@ class Companion:
         self.plan_rev = 0
         self.next_heartbeat = 0.0
         self.episodes_done = 0
+        self.plans: dict[tuple[bytes, bytes, bytes, float], tuple[Scenario, Policy]] = {}
 
     def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
         self.link.send(mavlink.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))
@@ -171,37 +177,51 @@ class Companion:
         self.link.mav.mission_ack_send(
             *VEHICLE, mavlink.MAV_MISSION_ACCEPTED, mavlink.MAV_MISSION_TYPE_MISSION
         )
-        return waypoint_goal(self.sc.problem.cost.goal, self.sc.problem.model.name, item, origin)
+        scenario_goal = self.sc.problem.cost.goal
+        goal = waypoint_goal(scenario_goal, self.sc.problem.model.name, item, origin)
+        # a waypoint carries 1e-7° (≈ 1 cm): within that, the mission is the scenario's own goal
+        return scenario_goal.copy() if np.allclose(goal, scenario_goal, atol=GOAL_SNAP_M) else goal
 
     def prepare(self) -> tuple[Scenario, Policy] | None:
         """Read the vehicle's configuration and plan for it; None if planning failed (said why)."""
         rev = self.cfg_rev
         params, goal = self.read_params(), self.read_goal()
         nu = self.sc.problem.model.nu
-        lo = np.array([params[f"CTL_U{i}_MIN"] for i in range(nu)])
-        hi = np.array([params[f"CTL_U{i}_MAX"] for i in range(nu)])
+        pb = self.sc.problem
+        lo = np.array([_snap(params[f"CTL_U{i}_MIN"], pb.u_lower[i]) for i in range(nu)])
+        hi = np.array([_snap(params[f"CTL_U{i}_MAX"], pb.u_upper[i]) for i in range(nu)])
+        threshold = _snap(params["TPFC_REPLAN_THR"], self.sc.spec.replan.threshold)
         if abs(params["CTL_PERIOD"] - self.sc.problem.model.dt) > 1e-6:
             raise ValueError(
                 f"the vehicle's CTL_PERIOD {params['CTL_PERIOD']:g} s differs from the scenario's "
                 f"dt {self.sc.problem.model.dt:g} s: is it running another scenario?"
             )
-        sc = with_overrides(
-            self.sc, goal=goal, u_lower=lo, u_upper=hi, replan_threshold=params["TPFC_REPLAN_THR"]
-        )
-        try:
-            policy = make_policy(sc, self.opts.method, scenario_guess(sc))
-            policy.plan(sc.problem.x0)
-        except (PlanningError, GuessError) as err:
-            self.say(f"planning failed: {err}", mavlink.MAV_SEVERITY_ERROR)
-            return None
-        self.plan_rev = rev
-        self._send_plan_rev()
-        self.say(f"planned {self.opts.method}, cost {policy.nominal.cost:.6g}")
-        return sc, policy
+        sc = with_overrides(self.sc, goal=goal, u_lower=lo, u_upper=hi, replan_threshold=threshold)
+        ready = self.plan(sc)
+        if ready is not None:
+            self.plan_rev = rev
+            self._send_plan_rev()
+        return ready
+
+    def plan(self, sc: Scenario) -> tuple[Scenario, Policy] | None:
+        """The policy planned for this configuration (once per configuration); None if it failed."""
+        pb = sc.problem
+        key = (pb.cost.goal.tobytes(), pb.u_lower.tobytes(), pb.u_upper.tobytes(), sc.spec.replan.threshold)
+        if key not in self.plans:
+            try:
+                policy = make_policy(sc, self.opts.method, scenario_guess(sc))
+                policy.plan(pb.x0)
+            except (PlanningError, GuessError) as err:
+                self.say(f"planning failed: {err}", mavlink.MAV_SEVERITY_ERROR)
+                return None
+            self.plans[key] = (sc, policy)
+            self.say(f"planned {self.opts.method}, cost {policy.nominal.cost:.6g}")
+        return self.plans[key]
 
     # --- the episodes ---------------------------------------------------------------------
 
     def run(self) -> None:
+        self.plan(self.sc)  # the scenario as it stands, while the vehicle starts up
         deadline = time.monotonic() + self.opts.wait_s
         while self.cfg_rev < 0:  # the vehicle's heartbeat carries its configuration revision
             if time.monotonic() > deadline:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.method_names import METHODS
 from app.scenarios import Scenario
 from controllers.guess import initial_guess
 from controllers.ilqg import ILQGPolicy
@@ -15,8 +16,6 @@ from controllers.planner import Planner, PlanningError
 from controllers.policy import Policy
 from controllers.tlqr import TLQR
 from controllers.tpfc import TPFC
-
-METHODS = ("tpfc", "tpfc-active", "tlqr", "ilqg", "nmpc", "nmpc-primal")
 
 
 @dataclass(frozen=True)
