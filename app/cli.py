@@ -379,7 +379,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--eps", type=float, default=0.0, help="initial TPFC_EPS (actuator noise)")
     s.add_argument("--friction", type=float, default=0.9, help="initial SIM_FRICTION")
     s.add_argument("--seed", type=int, default=0, help="initial SIM_SEED")
-    s.add_argument("--failsafe-timeout", type=float, default=2.0, help="initial FS_TIMEOUT, seconds")
+    s.add_argument("--failsafe-timeout", type=float, default=3.0, help="initial FS_TIMEOUT, seconds")
     s.add_argument("--origin", default="47.397742,8.545594,488", help="LAT,LON,ALT of the local origin")
     s.add_argument("--episodes", type=int, help="exit after this many episodes (default: serve forever)")
     s.add_argument("--out", type=Path, default=Path("out/sim"), help="vehicle.tlog and episode-NNN.json")

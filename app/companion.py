@@ -24,7 +24,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from app.frames import Origin
-from app.link import Link
+from app.link import Link, statustexts
 from app.methods import make_policy, scenario_guess
 from app.scenarios import Scenario, with_overrides
 from app.telemetry import STATE_ARRAY, waypoint_goal
@@ -34,7 +34,8 @@ from controllers.policy import Policy
 
 VEHICLE = (1, mavlink.MAV_COMP_ID_AUTOPILOT1)
 RETRY_S = 0.5
-GOAL_SNAP_M = 0.02
+INBOX = 2000  # messages kept for the waiting code; older ones make way (telemetry, mostly)
+VEHICLE_SILENCE_S = 5.0  # no message from the vehicle this long in an episode → give up
 
 
 def _snap(value: float, scenario_value: float) -> float:
@@ -59,15 +60,17 @@ class ControlOptions:
 class Companion:
     def __init__(self, sc: Scenario, link: Link, opts: ControlOptions) -> None:
         self.sc, self.link, self.opts = sc, link, opts
-        self.inbox: deque[mavlink.MAVLink_message] = deque()
+        self.inbox: deque[mavlink.MAVLink_message] = deque(maxlen=INBOX)
         self.vehicle_armed, self.vehicle_seen, self.cfg_rev = False, -np.inf, -1
         self.plan_rev = 0
         self.next_heartbeat = 0.0
-        self.episodes_done = 0
+        self.episodes_done = self.text_id = 0
         self.plans: dict[tuple[bytes, bytes, bytes, float], tuple[Scenario, Policy]] = {}
 
     def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
-        self.link.send(mavlink.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))
+        self.text_id = self.text_id % 0xFFFF + 1
+        for msg in statustexts(text, severity, self.text_id):
+            self.link.send(msg)
         if not self.opts.quiet:
             print(f"tpfc control: {text}", file=sys.stderr, flush=True)
 
@@ -93,8 +96,8 @@ class Companion:
             if (msg.get_srcSystem(), msg.get_srcComponent()) != VEHICLE:
                 continue
             kind = msg.get_type()
+            self.vehicle_seen = time.monotonic()
             if kind == "HEARTBEAT":
-                self.vehicle_seen = time.monotonic()
                 armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
                 if armed and not self.vehicle_armed:
                     self.inbox.clear()  # a new episode: what came before it is stale
@@ -129,19 +132,27 @@ class Companion:
     # --- configuration and planning -------------------------------------------------------
 
     def read_params(self) -> dict[str, float]:
-        params: dict[str, float] = {}
-        count = None
+        """The whole parameter table: the list once, then each index still missing by READ."""
+        params: dict[int, tuple[str, float]] = {}
+        count: int | None = None
+        heard = -np.inf
         deadline = time.monotonic() + 10.0
-        self.link.mav.param_request_list_send(*VEHICLE)
+
+        def ask() -> None:
+            if count is None:
+                self.link.mav.param_request_list_send(*VEHICLE)
+            elif time.monotonic() - heard >= 0.9 * RETRY_S:  # the list has stopped: fill its gaps
+                missing = next(i for i in range(count) if i not in params)
+                self.link.mav.param_request_read_send(*VEHICLE, b"", missing)
+
         while count is None or len(params) < count:
-            if time.monotonic() > deadline:
-                raise LinkTimeoutError("the vehicle did not send its parameter list within 10 s")
-            msg = self.await_message(
-                lambda m: m.get_type() == "PARAM_VALUE", lambda: None, "PARAM_VALUE", 2.0
-            )
-            params[msg.param_id] = float(msg.param_value)
-            count = msg.param_count
-        return params
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise LinkTimeoutError("the vehicle did not send its parameter table within 10 s")
+            msg = self.await_message(lambda m: m.get_type() == "PARAM_VALUE", ask, "PARAM_VALUE", remaining)
+            params[msg.param_index] = (msg.param_id, float(msg.param_value))
+            count, heard = msg.param_count, time.monotonic()
+        return dict(params.values())
 
     def read_goal(self) -> np.ndarray:
         o = self.await_message(
@@ -160,7 +171,7 @@ class Companion:
             ),
             "GPS_GLOBAL_ORIGIN",
         )
-        origin = Origin(o.latitude * 1e-7, o.longitude * 1e-7, o.altitude * 1e-3)
+        origin = Origin.from_ints(o.latitude, o.longitude, o.altitude)
         count = self.await_message(
             lambda m: m.get_type() == "MISSION_COUNT",
             lambda: self.link.mav.mission_request_list_send(*VEHICLE, mavlink.MAV_MISSION_TYPE_MISSION),
@@ -177,10 +188,7 @@ class Companion:
         self.link.mav.mission_ack_send(
             *VEHICLE, mavlink.MAV_MISSION_ACCEPTED, mavlink.MAV_MISSION_TYPE_MISSION
         )
-        scenario_goal = self.sc.problem.cost.goal
-        goal = waypoint_goal(scenario_goal, self.sc.problem.model.name, item, origin)
-        # a waypoint carries 1e-7° (≈ 1 cm): within that, the mission is the scenario's own goal
-        return scenario_goal.copy() if np.allclose(goal, scenario_goal, atol=GOAL_SNAP_M) else goal
+        return waypoint_goal(self.sc.problem.cost.goal, self.sc.problem.model.name, item, origin)
 
     def prepare(self) -> tuple[Scenario, Policy] | None:
         """Read the vehicle's configuration and plan for it; None if planning failed (said why)."""
@@ -213,6 +221,8 @@ class Companion:
                 policy.plan(pb.x0)
             except (PlanningError, GuessError) as err:
                 self.say(f"planning failed: {err}", mavlink.MAV_SEVERITY_ERROR)
+                if self.opts.arm:  # unattended (`tpfc run`): nobody will change the goal
+                    raise
                 return None
             self.plans[key] = (sc, policy)
             self.say(f"planned {self.opts.method}, cost {policy.nominal.cost:.6g}")
@@ -262,6 +272,8 @@ class Companion:
         policy.start(1)
         start, online, steps, replans = time.monotonic(), 0.0, 0, 0
         while self.vehicle_armed:
+            if time.monotonic() - self.vehicle_seen > VEHICLE_SILENCE_S:
+                raise LinkTimeoutError(f"the vehicle fell silent for {VEHICLE_SILENCE_S:g} s mid-episode")
             while self.inbox:
                 msg = self.inbox.popleft()
                 if msg.get_type() != "DEBUG_FLOAT_ARRAY" or msg.name != STATE_ARRAY or msg.array_id >= pb.N:

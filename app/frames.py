@@ -26,6 +26,16 @@ class Origin:
     lon_deg: float = 8.545594
     alt_m: float = 488.0
 
+    def to_ints(self) -> tuple[int, int, int]:
+        """As GPS_GLOBAL_ORIGIN carries it: 1e-7 degrees and millimetres."""
+        return round(self.lat_deg * 1e7), round(self.lon_deg * 1e7), round(self.alt_m * 1000)
+
+    @staticmethod
+    def from_ints(lat_e7: int, lon_e7: int, alt_mm: int) -> Origin:
+        """The origin a GPS_GLOBAL_ORIGIN describes; the vehicle uses it too, so both ends of a
+        link convert waypoints with the very same numbers."""
+        return Origin(lat_e7 * 1e-7, lon_e7 * 1e-7, alt_mm * 1e-3)
+
     def to_geodetic(self, enu: np.ndarray) -> tuple[float, float, float]:
         lat = self.lat_deg + np.degrees(enu[1] / EARTH_RADIUS_M)
         lon = self.lon_deg + np.degrees(enu[0] / (EARTH_RADIUS_M * np.cos(np.radians(self.lat_deg))))
@@ -48,8 +58,13 @@ def parse_origin(text: str) -> Origin:
 
 
 def yaw_enu_to_ned(yaw: float) -> float:
-    """Heading from east counter-clockwise → heading from north clockwise (also the inverse)."""
-    return float(np.pi / 2 - yaw)
+    """Heading from east counter-clockwise → heading from north clockwise (also the inverse),
+    wrapped to (−π, π]."""
+    return wrap_angle(np.pi / 2 - yaw)
+
+
+def wrap_angle(a: float) -> float:
+    return float(np.pi - (np.pi - a) % (2 * np.pi))
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,6 @@ replay window before it verifies the hash, so one forged packet could lock a rea
 
 from __future__ import annotations
 
-import errno
 import hashlib
 import socket
 import struct
@@ -88,6 +87,28 @@ class Tlog:
         self.file.close()
 
 
+class _Mavlink(mavlink.MAVLink):
+    """pymavlink's encoder, with the signing clock kept on the wall clock: pymavlink only adds 1
+    (10 µs) per packet, so a long-running sender would fall behind real time and a peer that
+    joins a minute later would take its stream for a replay."""
+
+    def send(self, mavmsg: mavlink.MAVLink_message, force_mavlink1: bool = False) -> None:
+        if self.signing.sign_outgoing:
+            self.signing.timestamp = max(self.signing.timestamp, signing_now())
+        super().send(mavmsg, force_mavlink1=force_mavlink1)
+
+
+def statustexts(text: str, severity: int, chunk_id: int) -> list[mavlink.MAVLink_message]:
+    """STATUSTEXT for any length: one message, or MAVLink 2 chunks of 50 characters sharing an id."""
+    raw = text.encode()
+    if len(raw) <= 50:
+        return [mavlink.MAVLink_statustext_message(severity, raw, 0, 0)]
+    chunks = [raw[i : i + 50] for i in range(0, len(raw), 50)]
+    if len(chunks[-1]) == 50:
+        chunks.append(b"")  # a full last chunk needs an empty one after it to end the text
+    return [mavlink.MAVLink_statustext_message(severity, c, chunk_id, i) for i, c in enumerate(chunks)]
+
+
 class Link:
     """A UDP MAVLink 2 endpoint that sends as (system, component) and drops what it must not accept."""
 
@@ -109,7 +130,7 @@ class Link:
             self.sock.bind(("127.0.0.1" if address.host in ("127.0.0.1", "localhost") else "", 0))
             self.peer = (address.host, address.port)
         self.sock.setblocking(False)
-        self.mav = mavlink.MAVLink(self, system, component)  # encodes; `write` below sends
+        self.mav = _Mavlink(self, system, component)  # encodes; `write` below sends
         if key is not None:
             self.mav.signing.secret_key = key
             self.mav.signing.sign_outgoing = True
@@ -117,7 +138,7 @@ class Link:
             self.mav.signing.timestamp = signing_now()
         self.streams: dict[tuple[int, int, int], int] = {}
         self.dropped: Counter[str] = Counter()
-        self.received = 0
+        self.received = self.send_errors = 0
 
     @property
     def bound(self) -> Address:
@@ -136,26 +157,28 @@ class Link:
             self.tlog.write(buf)
         try:
             self.sock.sendto(bytes(buf), self.peer)
-        except OSError as err:  # nobody listening yet, or a full buffer: telemetry is best effort
-            if err.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENOBUFS):
-                raise
+        except OSError:  # nobody listening, a full buffer, no route: UDP is best effort
+            self.send_errors += 1
 
     def send(self, msg: mavlink.MAVLink_message) -> None:
         self.mav.send(msg)
 
-    def receive(self) -> list[mavlink.MAVLink_message]:
-        """Every acceptable message of the datagrams waiting on the socket (non-blocking)."""
+    def receive(self, max_datagrams: int = 256) -> list[mavlink.MAVLink_message]:
+        """The acceptable messages of up to `max_datagrams` waiting datagrams (non-blocking; the
+        cap keeps a flood from starving the caller's loop)."""
         out: list[mavlink.MAVLink_message] = []
-        while True:
+        for _ in range(max_datagrams):
             try:
                 data, sender = self.sock.recvfrom(65535)
             except (BlockingIOError, InterruptedError):
-                return out
-            except ConnectionRefusedError:
+                break
+            except OSError:
                 continue  # an ICMP error for an earlier send
-            if self.address.mode == "udpin":
-                self.peer = sender
-            out.extend(self._parse(data))
+            accepted = self._parse(data)
+            if accepted and self.address.mode == "udpin":
+                self.peer = sender  # only a sender of acceptable messages becomes the peer
+            out.extend(accepted)
+        return out
 
     def _parse(self, data: bytes) -> list[mavlink.MAVLink_message]:
         parser = mavlink.MAVLink(None)
@@ -169,7 +192,7 @@ class Link:
             self.dropped["truncated"] += 1
         accepted = []
         for msg in msgs:
-            if isinstance(msg, mavlink.MAVLink_bad_data | mavlink.MAVLink_unknown):
+            if isinstance(msg, mavlink.MAVLink_bad_data):
                 self.dropped["malformed"] += 1
                 continue
             reason = self._signature_problem(msg)
@@ -193,7 +216,7 @@ class Link:
             return "bad_signature"
         link_id = buf[-13]
         stamp = int.from_bytes(buf[-12:-6], "little")
-        stream = (link_id, msg.get_srcSystem(), msg.get_srcComponent())
+        stream = (link_id, buf[5], buf[6])  # system and component, from the header bytes
         last = self.streams.get(stream)
         if (last is not None and stamp <= last) or (last is None and stamp + _REPLAY_WINDOW < signing_now()):
             return "replayed"

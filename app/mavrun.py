@@ -8,6 +8,7 @@ sent and received on both links), and this process reads them once both have exi
 from __future__ import annotations
 
 import json
+import select
 import subprocess
 import sys
 import time
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 LISTENING = "listening on "
+GRACE_S = 15.0  # the second process may take this long to finish after the first
 
 
 class LinkedRunError(RuntimeError):
@@ -48,45 +50,71 @@ def run_linked(
     key: Path | None = None,
     timeout_s: float = 900.0,
 ) -> LinkedRun:
-    """Run one episode as vehicle + companion processes; raise LinkedRunError if either fails."""
+    """Run one episode as vehicle + companion processes; raise LinkedRunError if either fails.
+
+    Both are watched together: when one exits with an error, or one finishes and the other has
+    not within GRACE_S, the other is stopped and the error names the one to blame."""
     out.mkdir(parents=True, exist_ok=True)
     for old in (*out.glob("episode-*.json"), *out.glob("companion-*.json")):
         old.unlink()
     signing = ["--signing-key", str(key)] if key is not None else []
     start = time.monotonic()
     logs = {"companion": out / "companion.log", "vehicle": out / "vehicle.log"}
-    companion = subprocess.Popen(
-        _cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario, "--method", method,
-             "--arm", "--episodes", "1", "--out", str(out), *signing),
-        stdout=subprocess.PIPE, stderr=logs["companion"].open("w"), text=True,
-    )  # fmt: skip
-    procs = [companion]
+    procs: dict[str, subprocess.Popen[str]] = {}
     try:
-        line = companion.stdout.readline() if companion.stdout else ""
-        if not line.startswith(LISTENING):
-            companion.wait(timeout=30)
-            raise LinkedRunError(f"companion did not start: {_tail(companion, logs['companion'])}")
-        port = line[len(LISTENING) :].strip().rsplit(":", 1)[1]
-        vehicle = subprocess.Popen(
-            _cli("sim", scenario, "--companion", f"udpout:127.0.0.1:{port}", "--gcs", gcs,
-                 "--eps", str(eps), "--seed", str(seed), "--episodes", "1", "--out", str(out),
-                 *(["--lockstep"] if lockstep else []), *signing),
-            stdout=subprocess.DEVNULL, stderr=logs["vehicle"].open("w"), text=True,
-        )  # fmt: skip
-        procs.append(vehicle)
-        deadline = start + timeout_s
-        for name, proc in (("vehicle", vehicle), ("companion", companion)):
-            try:
-                proc.wait(timeout=max(1.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                raise LinkedRunError(f"the {name} did not finish within {timeout_s:g} s") from None
-            if proc.returncode != 0:
-                raise LinkedRunError(f"the {name} failed: {_tail(proc, logs[name])}")
+        with logs["companion"].open("w") as err:
+            procs["companion"] = subprocess.Popen(
+                _cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario, "--method", method,
+                     "--arm", "--episodes", "1", "--out", str(out), *signing),
+                stdout=subprocess.PIPE, stderr=err, text=True,
+            )  # fmt: skip
+        port = _listening_port(procs["companion"], logs["companion"])
+        with logs["vehicle"].open("w") as err:
+            procs["vehicle"] = subprocess.Popen(
+                _cli("sim", scenario, "--companion", f"udpout:127.0.0.1:{port}", "--gcs", gcs,
+                     "--eps", str(eps), "--seed", str(seed), "--episodes", "1", "--out", str(out),
+                     *(["--lockstep"] if lockstep else []), *signing),
+                stdout=subprocess.DEVNULL, stderr=err, text=True,
+            )  # fmt: skip
+        _watch(procs, logs, timeout_s)
     finally:
-        for proc in procs:
+        for proc in procs.values():
             if proc.poll() is None:
                 proc.kill()
-                proc.wait()
+            proc.wait()
+            if proc.stdout is not None:
+                proc.stdout.close()
     vehicle_record = json.loads((out / "episode-000.json").read_text())
     companion_record = json.loads((out / "companion-000.json").read_text())
     return LinkedRun(vehicle_record, companion_record, time.monotonic() - start)
+
+
+def _listening_port(companion: subprocess.Popen[str], log: Path, wait_s: float = 60.0) -> str:
+    """The port the companion prints once its link is bound."""
+    ready, _, _ = select.select([companion.stdout], [], [], wait_s)
+    line = companion.stdout.readline() if ready and companion.stdout else ""
+    if not line.startswith(LISTENING):
+        companion.kill()
+        companion.wait()
+        raise LinkedRunError(f"the companion did not start: {_tail(companion, log)}")
+    return line[len(LISTENING) :].strip().rsplit(":", 1)[1]
+
+
+def _watch(procs: dict[str, subprocess.Popen[str]], logs: dict[str, Path], timeout_s: float) -> None:
+    deadline, finished_at = time.monotonic() + timeout_s, None
+    while any(p.poll() is None for p in procs.values()):
+        now = time.monotonic()
+        for name, proc in procs.items():
+            if proc.returncode not in (None, 0):
+                raise LinkedRunError(f"the {name} failed: {_tail(proc, logs[name])}")
+        if finished_at is None and any(p.returncode == 0 for p in procs.values()):
+            finished_at = now
+        if finished_at is not None and now - finished_at > GRACE_S:
+            (name,) = [n for n, p in procs.items() if p.returncode is None]
+            raise LinkedRunError(f"the {name} did not finish within {GRACE_S:g} s of the other")
+        if now > deadline:
+            raise LinkedRunError(f"the episode did not finish within {timeout_s:g} s")
+        time.sleep(0.05)
+    for name, proc in procs.items():
+        if proc.returncode != 0:
+            raise LinkedRunError(f"the {name} failed: {_tail(proc, logs[name])}")

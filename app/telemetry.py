@@ -19,6 +19,8 @@ from scipy.spatial.transform import Rotation
 from app.frames import Origin, Pose, yaw_enu_to_ned
 
 STATE_ARRAY = "tpfc_x"
+MAX_GOAL_M = 10_000.0  # a goal further from the origin is a mistake, not a mission
+GOAL_SNAP_M = 0.02
 
 
 @dataclass(frozen=True)
@@ -160,17 +162,21 @@ def item_to_enu(item: mavlink.MAVLink_message, origin: Origin) -> tuple[np.ndarr
         enu = np.array([item.x * 1e-4, item.y * 1e-4, item.z])
     else:
         raise ValueError(f"mission item {item.seq}: frame {item.frame} is not a global or local frame")
+    if not np.all(np.isfinite(enu)) or np.any(np.abs(enu) > MAX_GOAL_M):
+        raise ValueError(f"mission item {item.seq}: position not finite or beyond {MAX_GOAL_M:g} m")
     yaw = None if not np.isfinite(item.param4) else yaw_enu_to_ned(np.radians(item.param4))
     return enu, yaw
 
 
 def waypoint_goal(goal: np.ndarray, model: str, item: mavlink.MAVLink_message, origin: Origin) -> np.ndarray:
     """The model goal a waypoint asks for: its position (and heading if given), the rest of `goal`
-    unchanged (velocities, steering and trailer angles come from the scenario)."""
+    unchanged (velocities, steering and trailer angles come from the scenario); within
+    GOAL_SNAP_M of the scenario's goal, exactly that goal."""
     enu, yaw = item_to_enu(item, origin)
     out = np.array(goal, dtype=float)
     d = 3 if model == "quadrotor" else 2
     out[:d] = enu[:d]
     if yaw is not None:
         out[5 if model == "quadrotor" else 2] = yaw
-    return out
+    # a waypoint carries 1e-7° (≈ 1 cm): that close, it is the scenario's own goal
+    return np.array(goal, dtype=float) if np.allclose(out, goal, atol=GOAL_SNAP_M) else out

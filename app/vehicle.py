@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import select
+import struct
 import sys
 import time
 from dataclasses import dataclass, field
@@ -22,7 +23,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from app.failsafe import HOVER_S, LANDED_Z_M, STOP_S, hover_land_control, stop_control
 from app.frames import Origin, model_pose
-from app.link import Link
+from app.link import Link, statustexts
 from app.params import ParamError, Params
 from app.physics_plant import SinglePhysics
 from app.scenarios import Scenario, with_overrides
@@ -30,6 +31,8 @@ from app.telemetry import TELEMETRY, Snapshot, goal_item, state_array, waypoint_
 
 SYSTEM, COMPONENT = 1, mavlink.MAV_COMP_ID_AUTOPILOT1
 COMPANION_SILENCE_S = 3.0  # no companion heartbeat this long → arming refused
+MAX_MISSION_ITEMS = 64  # the goal is one waypoint; longer uploads are refused, not stored
+UPLOAD_TIMEOUT_S = 5.0  # an upload silent this long is abandoned
 
 
 @dataclass
@@ -38,11 +41,28 @@ class SimOptions:
     eps: float = 0.0
     friction: float = 0.9
     seed: int = 0
-    timeout: float = 2.0
+    timeout: float = 3.0
     origin: Origin = field(default_factory=Origin)
     episodes: int | None = None  # stop after this many; None: serve until interrupted
     out: Path = Path("out/sim")
     quiet: bool = False
+
+
+@dataclass
+class Upload:
+    """A mission upload in progress (the mission protocol sends items one by one, in order)."""
+
+    link: Link
+    count: int
+    next_seq: int = 0
+    touched: float = field(default_factory=time.monotonic)
+
+
+def _whole(value: float, upper: int) -> int | None:
+    """A command parameter that must be a whole number in [0, upper]; None if it is not."""
+    if not np.isfinite(value) or value < 0 or value > upper or value != int(value):
+        return None
+    return int(value)
 
 
 @dataclass
@@ -68,6 +88,7 @@ class Vehicle:
         self.links = [link for link in (gcs, companion) if link is not None]
         self.gcs, self.companion = gcs, companion
         self.params = Params(sc, opts.eps, opts.friction, opts.seed, opts.timeout)
+        self.origin = Origin.from_ints(*opts.origin.to_ints())  # exactly what GPS_GLOBAL_ORIGIN says
         pb = sc.problem
         self.model, self.nu, self.dt = pb.model.name, pb.model.nu, pb.model.dt
         self.dt_us = round(self.dt * 1e6)
@@ -82,7 +103,8 @@ class Vehicle:
         self.clock_us = 0  # simulation time, continuing across episodes
         self.intervals = {mid: (1.0 / hz if hz > 0 else 0.0) for mid, (_, hz) in TELEMETRY.items()}
         self.last_sent: dict[int, float] = {}
-        self.upload: dict[str, object] | None = None
+        self.upload: Upload | None = None
+        self.text_id = 0
         self.started = time.monotonic()
         self.next_heartbeat = 0.0
         self.plant = self._build_plant(sc)
@@ -153,8 +175,10 @@ class Vehicle:
             link.send(msg)
 
     def announce(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
-        """STATUSTEXT to both links (MAVLink's 50 characters) and a line on stderr."""
-        self._broadcast(mavlink.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))
+        """STATUSTEXT to both links (in MAVLink 2 chunks if long) and a line on stderr."""
+        self.text_id = self.text_id % 0xFFFF + 1
+        for msg in statustexts(text, severity, self.text_id):
+            self._broadcast(msg)
         if not self.opts.quiet:
             print(f"tpfc sim: {text}", file=sys.stderr, flush=True)
 
@@ -184,7 +208,7 @@ class Vehicle:
             pose=model_pose(self.model, self.x, self.x_prev, self.dt),
             applied=self.applied,
             rotor_speeds=None if speeds is None else np.asarray(speeds),
-            origin=self.opts.origin,
+            origin=self.origin,
             sensors_ok=bool(np.all(np.isfinite(self.x))),
             refused=sum(
                 lk.dropped[r] for lk in self.links for r in ("unsigned", "bad_signature", "replayed")
@@ -209,6 +233,9 @@ class Vehicle:
     # --- incoming -------------------------------------------------------------------------
 
     def _route(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if (msg.get_srcSystem(), msg.get_srcComponent()) == (SYSTEM, COMPONENT):
+            link.dropped["spoofed"] += 1  # somebody else speaking as this vehicle
+            return
         target = getattr(msg, "target_system", 0), getattr(msg, "target_component", 0)
         for_us = target[0] in (0, SYSTEM) and target[1] in (0, COMPONENT)
         if target != (SYSTEM, COMPONENT):
@@ -217,8 +244,13 @@ class Vehicle:
                     other.write(msg.get_msgbuf())
         if for_us:
             handler = getattr(self, f"_on_{msg.get_type().lower()}", None)
-            if handler is not None:
+            if handler is None:
+                return
+            try:
                 handler(link, msg)
+            except (ValueError, TypeError, OverflowError, struct.error) as err:
+                link.dropped["rejected"] += 1  # a well-formed message with values nobody can use
+                print(f"tpfc sim: rejected {msg.get_type()}: {err}", file=sys.stderr, flush=True)
 
     def _on_heartbeat(self, link: Link, msg: mavlink.MAVLink_message) -> None:
         if link is self.companion:
@@ -244,13 +276,19 @@ class Vehicle:
         elif quad and cmd == mavlink.MAV_CMD_NAV_LAND:
             if not self.armed:
                 result = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
-            else:
+            elif not self.failsafe:  # already stopping or landing: nothing more to do
                 self._enter_failsafe(time.monotonic(), "land commanded", announce_as="landing")
         elif cmd == mavlink.MAV_CMD_DO_SET_MODE:
-            self.custom_mode = int(msg.param2)
+            mode = _whole(msg.param2, 0xFFFFFFFF)
+            if mode is None:
+                result = mavlink.MAV_RESULT_DENIED
+            else:
+                self.custom_mode = mode
         elif cmd == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
-            mid, interval_us = int(msg.param1), msg.param2
-            if mid not in self.intervals:
+            mid, interval_us = _whole(msg.param1, 0xFFFFFF), msg.param2
+            if not np.isfinite(interval_us):
+                result = mavlink.MAV_RESULT_DENIED
+            elif mid not in self.intervals:
                 result = mavlink.MAV_RESULT_UNSUPPORTED
             elif interval_us == 0:
                 hz = TELEMETRY[mid][1]
@@ -258,23 +296,18 @@ class Vehicle:
             else:
                 self.intervals[mid] = 0.0 if interval_us < 0 else interval_us * 1e-6
         elif cmd == mavlink.MAV_CMD_REQUEST_MESSAGE:
-            result = self._request_message(link, int(msg.param1))
+            result = self._request_message(link, _whole(msg.param1, 0xFFFFFF))
         else:
             result = mavlink.MAV_RESULT_UNSUPPORTED
         self._ack(link, msg, result)
 
-    def _request_message(self, link: Link, mid: int) -> int:
+    def _request_message(self, link: Link, mid: int | None) -> int:
         if mid in TELEMETRY:
             link.send(TELEMETRY[mid][0](self._snapshot()))
         elif mid == mavlink.MAVLINK_MSG_ID_DEBUG_FLOAT_ARRAY:
             link.send(state_array(self._snapshot()))
         elif mid == mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN:
-            o = self.opts.origin
-            link.send(
-                mavlink.MAVLink_gps_global_origin_message(
-                    round(o.lat_deg * 1e7), round(o.lon_deg * 1e7), round(o.alt_m * 1000), self.clock_us
-                )
-            )
+            link.send(mavlink.MAVLink_gps_global_origin_message(*self.origin.to_ints(), self.clock_us))
         elif mid == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
             self._heartbeat()
         else:
@@ -323,7 +356,9 @@ class Vehicle:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
         if msg.count < 1:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID)
-        self.upload = {"count": msg.count, "items": {}, "link": link}
+        if msg.count > MAX_MISSION_ITEMS:
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_NO_SPACE)
+        self.upload = Upload(link, msg.count)
         self._request_item(link, msg, 0)
 
     def _request_item(self, link: Link, msg: mavlink.MAVLink_message, seq: int) -> None:
@@ -332,19 +367,25 @@ class Vehicle:
         )
 
     def _on_mission_item_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        up = self.upload
-        if up is None or up["link"] is not link:
+        """Items in order, as the mission protocol has them; the last one is the goal."""
+        up, now = self.upload, time.monotonic()
+        if up is None or up.link is not link or now - up.touched > UPLOAD_TIMEOUT_S:
+            self.upload = None
             return
-        items: dict[int, mavlink.MAVLink_message] = up["items"]  # type: ignore[assignment]
-        items[msg.seq] = msg
-        missing = [s for s in range(int(up["count"])) if s not in items]  # type: ignore[call-overload]
-        if missing:
-            return self._request_item(link, msg, missing[0])
+        if self.armed:
+            self.upload = None
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
+        if msg.seq != up.next_seq:
+            return self._request_item(link, msg, up.next_seq)
+        up.next_seq, up.touched = up.next_seq + 1, now
+        if up.next_seq < up.count:
+            return self._request_item(link, msg, up.next_seq)
         self.upload = None
         try:
-            goal = self._goal_of(items[max(items)])
+            goal = self._goal_of(msg)
         except ValueError as err:
-            self.announce(f"mission refused: {err}", mavlink.MAV_SEVERITY_WARNING)
+            reason = str(err).replace(f"{self.sc.path}: ", "")
+            self.announce(f"mission refused: {reason}", mavlink.MAV_SEVERITY_WARNING)
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID)
         self.goal, self.cfg_rev = goal, self.cfg_rev + 1
         self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
@@ -354,28 +395,32 @@ class Vehicle:
         return 3 if self.model == "quadrotor" else 2
 
     def _goal_of(self, item: mavlink.MAVLink_message) -> np.ndarray:
-        goal = waypoint_goal(self.sc.problem.cost.goal, self.model, item, self.opts.origin)
+        """The goal of an uploaded waypoint, as the vehicle will serve it back: the companion
+        decodes that item with the same origin, so both ends hold the very same goal."""
+        base = self.sc.problem.cost.goal
+        uploaded = waypoint_goal(base, self.model, item, self.origin)
+        goal = waypoint_goal(base, self.model, self._served_item(uploaded), self.origin)
         with_overrides(self.sc, goal=goal)  # raises ScenarioError if the goal lies inside an obstacle
         return goal
 
+    def _served_item(self, goal: np.ndarray) -> mavlink.MAVLink_message:
+        d = self._point_dims()
+        enu = np.zeros(3)
+        enu[:d] = goal[:d]
+        return goal_item(enu, float(goal[5 if self.model == "quadrotor" else 2]), self.origin)
+
     def _on_mission_request_list(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-            link.send(
-                mavlink.MAVLink_mission_count_message(
-                    msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type
-                )
+        count = 1 if msg.mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
+        link.send(
+            mavlink.MAVLink_mission_count_message(
+                msg.get_srcSystem(), msg.get_srcComponent(), count, msg.mission_type
             )
-            return
-        link.send(mavlink.MAVLink_mission_count_message(msg.get_srcSystem(), msg.get_srcComponent(), 1, 0))
+        )
 
     def _on_mission_request_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
         if msg.seq != 0:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID_SEQUENCE)
-        d = self._point_dims()
-        enu = np.zeros(3)
-        enu[:d] = self.goal[:d]
-        yaw = float(self.goal[5 if self.model == "quadrotor" else 2])
-        item = goal_item(enu, yaw, self.opts.origin)
+        item = self._served_item(self.goal)
         item.target_system, item.target_component = msg.get_srcSystem(), msg.get_srcComponent()
         link.send(item)
 
@@ -394,6 +439,9 @@ class Vehicle:
         return np.maximum(np.abs(lo), np.abs(hi))
 
     def _on_set_actuator_control_target(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if link is not self.companion:
+            link.dropped["control_not_from_companion"] += 1
+            return
         c = np.asarray(msg.controls[: self.nu], dtype=float)
         if not np.all(np.isfinite(c)):
             link.dropped["bad_control"] += 1
@@ -410,8 +458,10 @@ class Vehicle:
                 return
             self.pending_us = None
             self._step(u)
-        elif msg.time_usec >= (self.pending_us or 0) - self.dt_us:
-            self.latest_u, self.last_control_at = u, now
+        elif self.pending_us is not None and msg.time_usec in (self.pending_us, self.pending_us - self.dt_us):
+            self.latest_u, self.last_control_at = u, now  # for the newest state or the one before
+        else:
+            link.dropped["stale_control"] += 1
 
     # --- episodes -------------------------------------------------------------------------
 
@@ -438,7 +488,7 @@ class Vehicle:
         sc = with_overrides(self.sc, goal=self.goal, u_lower=lo, u_upper=hi)
         self.plant.plant.close()
         self.plant = self._build_plant(sc)
-        self.x = self.x_prev = self.plant.reset([0])[0]
+        self.x = self.x_prev = self.plant.reset([self.episodes_done])[0]
         self.applied = np.zeros(self.nu)
         self.episode = Episode(self.episodes_done, sc, time.monotonic(), [self.x.copy()])
         self.armed, self.failsafe = True, None
@@ -520,6 +570,7 @@ class Vehicle:
         ep.end = why
         self.armed, self.failsafe, self.pending_us = False, None, None
         self.episode, self.episodes_done = None, self.episodes_done + 1
+        self.last_sent.clear()  # disarmed telemetry runs on the wall clock again
         self._heartbeat()
         self._write(ep)
 

@@ -14,7 +14,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 from app.frames import Origin, model_pose, yaw_enu_to_ned
-from app.link import Address, Link, Tlog, parse_address, read_key, signing_now
+from app.link import Address, Link, Tlog, parse_address, read_key, signing_now, statustexts
 from app.params import ParamError, Params
 from app.scenarios import load_scenario
 from app.telemetry import goal_item, item_to_enu
@@ -104,11 +104,42 @@ def test_signing_accepts_the_key_and_drops_unsigned_forged_and_replayed_messages
     heartbeat(copier)  # a fresh signature with a newer timestamp is fine
     assert len(receive(capture)) == 1
     # a stream that appears with a timestamp more than a minute old is a replay too
-    stale = Link(Address("udpout", "127.0.0.1", capture.bound.port), 255, 193, KEY)
-    stale.mav.signing.timestamp = signing_now() - 7_000_000
-    heartbeat(stale)
+    old = mavlink.MAVLink(None, 255, 193)
+    old.signing.secret_key, old.signing.sign_outgoing = KEY, True
+    old.signing.timestamp = signing_now() - 7_000_000
+    stale = mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(old)
+    replay_sock.sendto(stale, ("127.0.0.1", capture.bound.port))
     assert receive(capture, timeout=0.3) == [] and capture.dropped["replayed"] == 2
+    # but a Link that has been sending for long keeps its signing clock on the wall clock, so a
+    # receiver that joins minutes later accepts it (pymavlink alone adds 10 µs per packet)
+    veteran = Link(Address("udpout", "127.0.0.1", capture.bound.port), 255, 194, KEY)
+    veteran.mav.signing.timestamp = signing_now() - 30_000_000
+    heartbeat(veteran)
+    assert len(receive(capture)) == 1
     replay_sock.close()
+
+
+def test_only_a_sender_of_acceptable_messages_becomes_an_udpin_links_peer() -> None:
+    server, client = pair(KEY, KEY)
+    heartbeat(client)
+    assert len(receive(server)) == 1
+    attacker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    attacker.bind(("127.0.0.1", 0))
+    attacker.sendto(b"\x00garbage", ("127.0.0.1", server.bound.port))
+    unsigned = mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(mavlink.MAVLink(None, 9, 9))
+    attacker.sendto(unsigned, ("127.0.0.1", server.bound.port))
+    assert receive(server, timeout=0.3) == []
+    heartbeat(server)  # goes to the peer that spoke validly, not to the attacker
+    assert len(receive(client)) == 1
+    attacker.close()
+
+
+def test_long_status_texts_travel_in_chunks_and_short_ones_whole() -> None:
+    assert len(statustexts("armed", 6, 1)) == 1 and statustexts("armed", 6, 1)[0].id == 0
+    text = "param refused: TPFC_REPLAN_THR: can only change while disarmed"
+    chunks = statustexts(text, 4, 7)
+    assert b"".join(c.text.encode() if isinstance(c.text, str) else c.text for c in chunks) == text.encode()
+    assert {c.id for c in chunks} == {7} and [c.chunk_seq for c in chunks] == list(range(len(chunks)))
 
 
 def test_the_tlog_holds_every_message_in_and_out_for_pymavlink(tmp_path: Path) -> None:

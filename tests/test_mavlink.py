@@ -158,7 +158,8 @@ def test_a_ground_station_sets_parameters_uploads_a_goal_arms_and_sees_it_reache
         assert done is not None and "goal reached" in done and pos is not None
         assert vehicle.wait(timeout=30) == 0 and companion.wait(timeout=30) == 0
     record = json.loads((tmp_path / "episode-000.json").read_text())
-    assert record["eps"] == pytest.approx(0.05) and record["goal"][:2] == pytest.approx([4.7, 5.0])
+    assert record["eps"] == pytest.approx(0.05, abs=1e-7)  # parameters travel as float32
+    assert record["goal"][:2] == pytest.approx([4.7, 5.0], abs=0.012)  # and waypoints in 1e-7°
     assert record["collision_step"] is None and record["goal_distance_m"] < 0.2
     assert np.hypot(pos.x - 5.0, pos.y - 4.7) < 0.2  # NED: north 5, east 4.7
 
@@ -226,9 +227,29 @@ def test_a_burst_of_random_and_mutated_packets_leaves_the_vehicle_answering_and_
 ) -> None:
     gcs = ground_station()
     rng = random.Random(7)
-    with flight(tmp_path, "car", gcs, ("--eps", "0.1"), ("--arm",)) as (vehicle, _):
+    with flight(tmp_path, "car", gcs, ("--eps", "0.1", "--episodes", "2"), ("--arm",)) as (vehicle, _):
         wait_for(gcs, "HEARTBEAT", armed, timeout=120)
         sock, (addr,) = gcs.port, gcs.clients  # the vehicle's address, learnt from its datagrams
+        # well-formed messages with values nobody can use, commands it must refuse, impostors
+        nan, inf = float("nan"), float("inf")
+        hostile = [
+            (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, nan, 1e5),
+            (mavlink.MAV_CMD_REQUEST_MESSAGE, inf, 0),
+            (mavlink.MAV_CMD_DO_SET_MODE, 1, 1e12),
+            (mavlink.MAV_CMD_DO_SET_MODE, 1, -5),
+        ]
+        for cmd, p1, p2 in hostile:
+            gcs.mav.command_long_send(1, 1, cmd, 0, p1, p2, 0, 0, 0, 0, 0)
+            assert wait_for(gcs, "COMMAND_ACK", lambda m, c=cmd: m.command == c).result in (
+                mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_UNSUPPORTED)  # fmt: skip
+        gcs.mav.param_set_send(1, 1, b"\xff\xfe", 1.0, mavlink.MAV_PARAM_TYPE_REAL32)
+        gcs.mav.param_set_send(1, 1, b"SIM_FRICTION", 0.5, mavlink.MAV_PARAM_TYPE_REAL32)  # armed: refused
+        gcs.mav.mission_item_int_send(1, 1, 500, 1, 16, 0, 1, 0, 0, 0, 0, 10**9, 10**9, nan)
+        gcs.mav.mission_count_send(1, 1, 1, mavlink.MAV_MISSION_TYPE_MISSION)
+        assert wait_for(gcs, "MISSION_ACK").type == mavlink.MAV_MISSION_DENIED
+        gcs.mav.set_actuator_control_target_send(2**62, 0, 1, 1, [1.0] * 8)  # controls from a GCS
+        impostor = mavlink.MAVLink(None, 1, 1)
+        sock.sendto(mavlink.MAVLink_statustext_message(6, b"goal reached, fake", 0, 0).pack(impostor), addr)
         probe = mavlink.MAVLink(None, 255, 190)
         answers = 0
         for _ in range(20):
@@ -248,10 +269,12 @@ def test_a_burst_of_random_and_mutated_packets_leaves_the_vehicle_answering_and_
         assert answers >= 18  # UDP may lose a datagram; the vehicle must keep answering
         done = wait_for(gcs, "STATUSTEXT", lambda m: "goal reached" in m.text or "episode over" in m.text)
         assert "goal reached" in done.text
-        assert vehicle.wait(timeout=30) == 0
+        after = [wait_for(gcs, "ATTITUDE", timeout=2) for _ in range(5)]  # telemetry goes on, disarmed
+        assert len(after) == 5 and vehicle.poll() is None
     record = json.loads((tmp_path / "episode-000.json").read_text())
     dropped = record["dropped"]["gcs"]
     assert dropped.get("malformed", 0) + dropped.get("truncated", 0) >= 300
+    assert dropped["spoofed"] == 1 and dropped["control_not_from_companion"] == 1
     assert np.array_equal(np.array(record["x"]), reference)  # lockstep: the very same trajectory
 
 
