@@ -166,7 +166,8 @@ class Vehicle:
                 self._enter_failsafe(now, f"no control for {timeout:g} s")
             else:
                 self.next_step_at += self.dt
-                self._step(self.latest_u)
+                fresh = now - self.last_control_at <= 1.5 * self.dt
+                self._step(self.latest_u if fresh else self._hold(descend=False))
 
     # --- outgoing -------------------------------------------------------------------------
 
@@ -544,20 +545,21 @@ class Vehicle:
         self.announce(f"{announce_as}: {why}: {action}", mavlink.MAV_SEVERITY_CRITICAL)
         self._heartbeat()
 
+    def _hold(self, descend: bool) -> np.ndarray:
+        """What the vehicle does on its own: stop, or hover (descend: land)."""
+        if self.model == "quadrotor":
+            u = hover_land_control(self.x, self.episode.scenario.problem.model.params, descend)
+        else:
+            u = stop_control(self.nu)
+        return np.clip(u, *self.params.bounds())
+
     def _failsafe_step(self, now: float) -> None:
         """One period of the failsafe on the wall clock, until stopped or landed, then disarm."""
         self.next_step_at = max(self.next_step_at + self.dt, now)
         elapsed = now - self.failsafe_since
-        if self.model == "quadrotor":
-            if self.failsafe == "hover" and elapsed >= HOVER_S:
-                self.failsafe = "land"
-            u = hover_land_control(
-                self.x, self.episode.scenario.problem.model.params, self.failsafe == "land"
-            )
-        else:
-            u = stop_control(self.nu)
-        lo, hi = self.params.bounds()
-        self._step(np.clip(u, lo, hi))
+        if self.failsafe == "hover" and elapsed >= HOVER_S:
+            self.failsafe = "land"
+        self._step(self._hold(descend=self.failsafe == "land"))
         if not self.armed:
             return  # the step ended the episode (diverged)
         landed = self.model == "quadrotor" and self.failsafe == "land" and self.x[2] < LANDED_Z_M

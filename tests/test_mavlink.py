@@ -65,9 +65,9 @@ def arm_until_accepted(gcs: mavutil.mavudp, timeout: float = 120.0) -> None:
 @contextlib.contextmanager
 def flight(
     tmp: Path, scenario: str, gcs: mavutil.mavudp, sim_args: tuple[str, ...] = (),
-    control_args: tuple[str, ...] = (),
+    control_args: tuple[str, ...] = (), lockstep: bool = True,
 ) -> Iterator[tuple[subprocess.Popen[str], subprocess.Popen[str]]]:  # fmt: skip
-    """Companion (listening on an ephemeral port) and lockstep vehicle, killed on the way out."""
+    """Companion (listening on an ephemeral port) and vehicle, killed on the way out."""
     companion = cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario,
                     "--episodes", "1", "--out", str(tmp), *control_args,
                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)  # fmt: skip
@@ -75,7 +75,8 @@ def flight(
     try:
         port = companion.stdout.readline().strip().rsplit(":", 1)[1]
         gcs_port = gcs.port.getsockname()[1]
-        vehicle = cli("sim", scenario, "--lockstep", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
+        mode = ["--lockstep"] if lockstep else []
+        vehicle = cli("sim", scenario, *mode, "--gcs", f"udpout:127.0.0.1:{gcs_port}",
                       "--companion", f"udpout:127.0.0.1:{port}", "--episodes", "1", "--out", str(tmp),
                       *sim_args, stderr=subprocess.DEVNULL)  # fmt: skip
         yield vehicle, companion
@@ -176,10 +177,9 @@ def test_the_same_lockstep_run_twice_gives_the_same_trajectory(tmp_path: Path, r
 def test_killing_the_companion_mid_flight_triggers_hover_then_land_within_the_timeout(tmp_path: Path) -> None:
     gcs = ground_station()
     timeout = 0.5
-    with flight(tmp_path, "quadrotor", gcs, ("--failsafe-timeout", str(timeout)), ("--arm",)) as (
-        vehicle,
-        comp,
-    ):
+    # real time: the episode lasts its 6 s, so the kill lands mid-flight on any machine
+    fs = ("--failsafe-timeout", str(timeout))
+    with flight(tmp_path, "quadrotor", gcs, fs, ("--arm",), lockstep=False) as (vehicle, comp):
         wait_for(gcs, "HEARTBEAT", armed, timeout=120)
         wait_for(gcs, "LOCAL_POSITION_NED", lambda m: m.z < -0.5)  # climbing (NED z is down)
         comp.kill()
