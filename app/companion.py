@@ -62,7 +62,7 @@ class Companion:
         self.sc, self.link, self.opts = sc, link, opts
         self.inbox: deque[mavlink.MAVLink_message] = deque(maxlen=INBOX)
         self.vehicle_armed, self.vehicle_seen, self.cfg_rev = False, -np.inf, -1
-        self.plan_rev = 0
+        self.plan_rev, self.armed_for = 0, -1
         self.next_heartbeat = 0.0
         self.episodes_done = self.text_id = 0
         self.plans: dict[tuple[bytes, bytes, bytes, float], tuple[Scenario, Policy]] = {}
@@ -255,7 +255,10 @@ class Companion:
             self.fly(*ready)
 
     def _await_arm(self) -> None:
-        if self.opts.arm and self.plan_rev == self.cfg_rev:
+        """Wait for the vehicle to be armed; with `--arm`, arm it: every time for a counted run
+        (`--episodes K`), else once per configuration (further episodes are the GCS's call)."""
+        again = self.opts.episodes is not None or self.armed_for != self.plan_rev
+        if self.opts.arm and self.plan_rev == self.cfg_rev and again:
             self.next_heartbeat = 0.0  # the vehicle arms only with a companion it has heard
             self.pump(0.0)
             self.link.mav.command_long_send(
@@ -270,6 +273,7 @@ class Companion:
         pb = sc.problem
         sigma = np.maximum(np.abs(pb.u_lower), np.abs(pb.u_upper))
         policy.start(1)
+        self.armed_for = self.plan_rev
         start, online, steps, replans = time.monotonic(), 0.0, 0, 0
         while self.vehicle_armed:
             if time.monotonic() - self.vehicle_seen > VEHICLE_SILENCE_S:
