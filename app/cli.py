@@ -217,11 +217,14 @@ def cmd_sim(args: argparse.Namespace) -> None:
     from app.scenarios import load_scenario
     from app.vehicle import COMPONENT, SYSTEM, SimOptions, Vehicle
 
+    if args.speed is not None and not args.speed > 0:
+        raise ValueError(f"--speed must be positive, got {args.speed}")
     sc = load_scenario(args.scenario)
     key = _signing_key(args.signing_key)
     addresses = [None if args.gcs == "none" else parse_address(args.gcs), parse_address(args.companion)]
     opts = SimOptions(
         lockstep=args.lockstep,
+        speed=args.speed,
         eps=args.eps,
         friction=args.friction,
         seed=args.seed,
@@ -375,6 +378,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--gcs", default=GCS_DEFAULT, help="ground-station link URL, or none")
     s.add_argument("--companion", default="udpout:127.0.0.1:14540", help="companion link URL")
     s.add_argument("--lockstep", action="store_true", help="advance only when the step's control arrives")
+    s.add_argument("--speed", type=float, help="lockstep at most this many times real time (to watch it)")
     s.add_argument("--signing-key", type=Path, help="accept only messages signed with this key")
     s.add_argument("--eps", type=float, default=0.0, help="initial TPFC_EPS (actuator noise)")
     s.add_argument("--friction", type=float, default=0.9, help="initial SIM_FRICTION")

@@ -195,6 +195,14 @@ class Companion:
         rev = self.cfg_rev
         params, goal = self.read_params(), self.read_goal()
         nu = self.sc.problem.model.nu
+        needed = {"CTL_PERIOD", "TPFC_REPLAN_THR"} | {
+            f"CTL_U{i}_{e}" for i in range(nu) for e in ("MIN", "MAX")
+        }
+        if not needed <= set(params):
+            raise ValueError(
+                f"the vehicle has no parameters {', '.join(sorted(needed - set(params)))}: "
+                f"is it a `tpfc sim` of scenario {self.sc.name}?"
+            )
         pb = self.sc.problem
         lo = np.array([_snap(params[f"CTL_U{i}_MIN"], pb.u_lower[i]) for i in range(nu)])
         hi = np.array([_snap(params[f"CTL_U{i}_MAX"], pb.u_upper[i]) for i in range(nu)])
@@ -267,6 +275,8 @@ class Companion:
         until = time.monotonic() + 1.0
         while not self.vehicle_armed and self.plan_rev == self.cfg_rev and time.monotonic() < until:
             self.pump(until - time.monotonic())
+        if self.opts.episodes is not None and time.monotonic() - self.vehicle_seen > VEHICLE_SILENCE_S:
+            raise LinkTimeoutError(f"the vehicle fell silent for {VEHICLE_SILENCE_S:g} s")
 
     def fly(self, sc: Scenario, policy: Policy) -> None:
         """Answer states with controls until the vehicle disarms."""

@@ -24,6 +24,7 @@ from pymavlink.dialects.v20 import common as mavlink
 # MAVLink signing timestamps count 10 µs units since 2015-01-01 00:00:00 UTC
 _SIGNING_EPOCH = 1420070400
 _REPLAY_WINDOW = 6_000_000  # a new stream may start at most one minute behind our clock
+PEER_SILENCE_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -103,7 +104,14 @@ def statustexts(text: str, severity: int, chunk_id: int) -> list[mavlink.MAVLink
     raw = text.encode()
     if len(raw) <= 50:
         return [mavlink.MAVLink_statustext_message(severity, raw, 0, 0)]
-    chunks = [raw[i : i + 50] for i in range(0, len(raw), 50)]
+    chunks, current = [], b""
+    for ch in text:  # split between characters, never inside one's UTF-8 bytes
+        b = ch.encode()
+        if len(current) + len(b) > 50:
+            chunks.append(current)
+            current = b""
+        current += b
+    chunks.append(current)
     if len(chunks[-1]) == 50:
         chunks.append(b"")  # a full last chunk needs an empty one after it to end the text
     return [mavlink.MAVLink_statustext_message(severity, c, chunk_id, i) for i, c in enumerate(chunks)]
@@ -128,7 +136,8 @@ class Link:
             self.peer: tuple[str, int] | None = None
         else:
             self.sock.bind(("127.0.0.1" if address.host in ("127.0.0.1", "localhost") else "", 0))
-            self.peer = (address.host, address.port)
+            self.peer = (socket.gethostbyname(address.host), address.port)
+        self.peer_heard = -float("inf")
         self.sock.setblocking(False)
         self.mav = _Mavlink(self, system, component)  # encodes; `write` below sends
         if key is not None:
@@ -174,11 +183,22 @@ class Link:
                 break
             except OSError:
                 continue  # an ICMP error for an earlier send
+            if not self._from_peer(sender):
+                self.dropped["foreign_sender"] += 1
+                continue
             accepted = self._parse(data)
-            if accepted and self.address.mode == "udpin":
-                self.peer = sender  # only a sender of acceptable messages becomes the peer
+            if accepted:
+                self.peer, self.peer_heard = sender, time.monotonic()
             out.extend(accepted)
         return out
+
+    def _from_peer(self, sender: tuple[str, int]) -> bool:
+        """An `udpout` link hears only the address it sends to; an `udpin` link, once a sender of
+        acceptable messages has become its peer, only that peer until it has been silent for
+        PEER_SILENCE_S (so a restarted peer can take its place)."""
+        if self.address.mode == "udpout" or time.monotonic() - self.peer_heard < PEER_SILENCE_S:
+            return sender == self.peer
+        return True
 
     def _parse(self, data: bytes) -> list[mavlink.MAVLink_message]:
         parser = mavlink.MAVLink(None)

@@ -102,7 +102,7 @@ def _listening_port(companion: subprocess.Popen[str], log: Path, wait_s: float =
 
 def _watch(procs: dict[str, subprocess.Popen[str]], logs: dict[str, Path], timeout_s: float) -> None:
     deadline, finished_at = time.monotonic() + timeout_s, None
-    while any(p.poll() is None for p in procs.values()):
+    while any([p.poll() is None for p in procs.values()]):  # a list: poll every process each round
         now = time.monotonic()
         for name, proc in procs.items():
             if proc.returncode not in (None, 0):

@@ -25,6 +25,7 @@ class Param:
     read_only: bool = False
     disarmed_only: bool = True
     planning: bool = False  # the companion must re-plan when it changes
+    whole: bool = False
 
 
 class ParamError(ValueError):
@@ -39,7 +40,7 @@ class Params:
         table = [
             Param("TPFC_EPS", eps, 0.0, 1.0, "actuator noise level ε (σ = max |bound|)"),
             Param("SIM_FRICTION", friction, 0.05, 2.0, "ground and obstacle friction μ"),
-            Param("SIM_SEED", float(seed), 0.0, 2.0**24, "seed of the actuator noise"),
+            Param("SIM_SEED", float(seed), 0.0, 2.0**24, "seed of the actuator noise", whole=True),
             Param(
                 "FS_TIMEOUT",
                 timeout,
@@ -74,6 +75,9 @@ class Params:
     def __getitem__(self, name: str) -> float:
         return self.table[self.index[name]].value
 
+    def get(self, name: str) -> float | None:
+        return self[name] if name in self.index else None
+
     def __len__(self) -> int:
         return len(self.table)
 
@@ -88,11 +92,13 @@ class Params:
             raise ParamError(f"{name}: {value:g} outside [{p.lower:g}, {p.upper:g}]")
         if armed and p.disarmed_only:
             raise ParamError(f"{name}: can only change while disarmed")
+        if p.whole and value != int(value):
+            raise ParamError(f"{name}: {value:g} is not a whole number")
         if name.startswith("CTL_U"):
             i, other = int(name[5]), "MAX" if name.endswith("MIN") else "MIN"
             partner = self[f"CTL_U{i}_{other}"]
             if (other == "MAX" and value >= partner) or (other == "MIN" and value <= partner):
-                raise ParamError(f"{name}: {value:g} would not leave the bound below its upper bound")
+                raise ParamError(f"{name}: {value:g} would leave no room between the bounds")
         p.value = float(value)
         return p
 

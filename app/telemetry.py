@@ -178,5 +178,7 @@ def waypoint_goal(goal: np.ndarray, model: str, item: mavlink.MAVLink_message, o
     out[:d] = enu[:d]
     if yaw is not None:
         out[5 if model == "quadrotor" else 2] = yaw
-    # a waypoint carries 1e-7° (≈ 1 cm): that close, it is the scenario's own goal
-    return np.array(goal, dtype=float) if np.allclose(out, goal, atol=GOAL_SNAP_M) else out
+    # a waypoint carries 1e-7° (≈ 1 cm) and a float32 heading: that close, the scenario's own goal
+    tolerance = np.full(len(out), 1e-6)
+    tolerance[:d] = GOAL_SNAP_M
+    return np.array(goal, dtype=float) if np.all(np.abs(out - goal) <= tolerance) else out

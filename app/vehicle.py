@@ -38,6 +38,7 @@ UPLOAD_TIMEOUT_S = 5.0  # an upload silent this long is abandoned
 @dataclass
 class SimOptions:
     lockstep: bool = False
+    speed: float | None = None  # lockstep no faster than this × real time (None: as fast as it goes)
     eps: float = 0.0
     friction: float = 0.9
     seed: int = 0
@@ -111,6 +112,7 @@ class Vehicle:
         self.x = self.x_prev = self.plant.reset([0])[0]
         self.applied = np.zeros(self.nu)
         self.pending_us: int | None = None
+        self.state_due: float | None = None  # lockstep with a speed limit: when to send the next state
         self.state_sent_at = 0.0
         self.last_control_at = 0.0
         self.latest_u = np.zeros(self.nu)
@@ -143,6 +145,8 @@ class Vehicle:
             deadlines.append(now + 0.05)  # disarmed telemetry on the wall clock
         elif self.failsafe or not self.opts.lockstep:
             deadlines.append(self.next_step_at)
+        elif self.state_due is not None:
+            deadlines.append(self.state_due)
         else:
             deadlines.append(self.state_sent_at + self.params["FS_TIMEOUT"])
         return min(deadlines)
@@ -159,7 +163,10 @@ class Vehicle:
             if now >= self.next_step_at:
                 self._failsafe_step(now)
         elif self.opts.lockstep:
-            if now - self.state_sent_at > timeout:
+            if self.state_due is not None:
+                if now >= self.state_due:
+                    self._send_state()
+            elif now - self.state_sent_at > timeout:
                 self._enter_failsafe(now, f"no control for {timeout:g} s")
         elif now >= self.next_step_at:
             if now - self.last_control_at > timeout:
@@ -229,7 +236,7 @@ class Vehicle:
     def _send_state(self) -> None:
         """The model state for the companion: in lockstep the vehicle now waits for its control."""
         self._broadcast(state_array(self._snapshot()))
-        self.pending_us, self.state_sent_at = self.clock_us, time.monotonic()
+        self.pending_us, self.state_sent_at, self.state_due = self.clock_us, time.monotonic(), None
 
     # --- incoming -------------------------------------------------------------------------
 
@@ -272,8 +279,11 @@ class Vehicle:
         cmd, result = msg.command, mavlink.MAV_RESULT_ACCEPTED
         quad = self.model == "quadrotor"
         if cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM or (quad and cmd == mavlink.MAV_CMD_NAV_TAKEOFF):
-            arm = cmd == mavlink.MAV_CMD_NAV_TAKEOFF or msg.param1 > 0.5
-            result = self._arm() if arm else self._disarm("disarmed by command")
+            arm = 1 if cmd == mavlink.MAV_CMD_NAV_TAKEOFF else _whole(msg.param1, 1)
+            if arm is None:
+                result = mavlink.MAV_RESULT_DENIED
+            else:
+                result = self._arm() if arm else self._disarm("disarmed by command")
         elif quad and cmd == mavlink.MAV_CMD_NAV_LAND:
             if not self.armed:
                 result = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
@@ -301,6 +311,9 @@ class Vehicle:
         else:
             result = mavlink.MAV_RESULT_UNSUPPORTED
         self._ack(link, msg, result)
+
+    def _on_command_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        self._ack(link, msg, mavlink.MAV_RESULT_UNSUPPORTED)  # this vehicle takes COMMAND_LONG
 
     def _request_message(self, link: Link, mid: int | None) -> int:
         if mid in TELEMETRY:
@@ -334,20 +347,25 @@ class Vehicle:
 
     def _on_param_set(self, link: Link, msg: mavlink.MAVLink_message) -> None:
         try:
+            before = self.params.get(msg.param_id)
             p = self.params.set(msg.param_id, msg.param_value, self.armed)
+            changed = p.value != before
         except ParamError as err:
             self.announce(f"param refused: {err}", mavlink.MAV_SEVERITY_WARNING)
             if msg.param_id in self.params.index:  # the unchanged value tells the GCS it failed
                 link.send(self._param_value(self.params.index[msg.param_id]))
             return
-        if p.planning:
+        if p.planning and changed:
             self.cfg_rev += 1
         self._broadcast(self._param_value(self.params.index[p.name]))
 
     # mission: the goal as one waypoint
 
     def _mission_ack(self, link: Link, msg: mavlink.MAVLink_message, result: int) -> None:
-        link.send(mavlink.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(), result, 0))
+        kind = getattr(msg, "mission_type", mavlink.MAV_MISSION_TYPE_MISSION)
+        link.send(
+            mavlink.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(), result, kind)
+        )
 
     def _on_mission_count(self, link: Link, msg: mavlink.MAVLink_message) -> None:
         if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
@@ -355,8 +373,8 @@ class Vehicle:
         if self.armed:
             self.announce("mission refused: armed", mavlink.MAV_SEVERITY_WARNING)
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
-        if msg.count < 1:
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID)
+        if msg.count == 0:  # the protocol's empty upload: no mission, so the scenario's goal
+            return self._on_mission_clear_all(link, msg)
         if msg.count > MAX_MISSION_ITEMS:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_NO_SPACE)
         self.upload = Upload(link, msg.count)
@@ -370,7 +388,9 @@ class Vehicle:
     def _on_mission_item_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
         """Items in order, as the mission protocol has them; the last one is the goal."""
         up, now = self.upload, time.monotonic()
-        if up is None or up.link is not link or now - up.touched > UPLOAD_TIMEOUT_S:
+        if up is None or up.link is not link:
+            return  # not part of an upload in progress (another link's stays untouched)
+        if now - up.touched > UPLOAD_TIMEOUT_S or msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
             self.upload = None
             return
         if self.armed:
@@ -419,6 +439,8 @@ class Vehicle:
         )
 
     def _on_mission_request_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_UNSUPPORTED)
         if msg.seq != 0:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID_SEQUENCE)
         item = self._served_item(self.goal)
@@ -428,9 +450,13 @@ class Vehicle:
     _on_mission_request = _on_mission_request_int  # MAVLink 1 GCSes ask this way; the answer is INT
 
     def _on_mission_clear_all(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:  # no fence or rally points to clear
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
         if self.armed:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
-        self.goal, self.cfg_rev = self.sc.problem.cost.goal.copy(), self.cfg_rev + 1
+        if not np.array_equal(self.goal, self.sc.problem.cost.goal):
+            self.goal, self.cfg_rev = self.sc.problem.cost.goal.copy(), self.cfg_rev + 1
+            self.announce("goal cleared: the scenario's")
         self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
 
     # controls
@@ -472,8 +498,9 @@ class Vehicle:
         )
 
     def _prearm_problem(self) -> str | None:
-        if time.monotonic() - self.companion_seen > COMPANION_SILENCE_S:
-            return "no companion heartbeat"
+        silent = time.monotonic() - self.companion_seen
+        if silent > COMPANION_SILENCE_S:
+            return "no companion yet" if np.isinf(silent) else f"companion silent {silent:.0f} s (planning?)"
         if self.plan_rev != self.cfg_rev:
             return "companion has not planned for this goal"
         return None
@@ -505,6 +532,7 @@ class Vehicle:
 
     def _disarm(self, why: str) -> int:
         if self.armed:
+            self.announce(why)
             self._end_episode(why)
         return mavlink.MAV_RESULT_ACCEPTED
 
@@ -534,6 +562,9 @@ class Vehicle:
             else:
                 self.announce(f"episode over {dist:.2f} m from goal", mavlink.MAV_SEVERITY_WARNING)
             return self._end_episode("completed")
+        if self.opts.lockstep and self.opts.speed is not None:  # at most `speed` × real time
+            self.state_due = ep.started + k * self.dt / self.opts.speed
+            return  # the loop sends it when due
         self._send_state()
 
     def _enter_failsafe(self, now: float, why: str, announce_as: str = "failsafe") -> None:

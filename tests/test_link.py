@@ -65,81 +65,89 @@ def test_signing_keys_are_raw_32_bytes_or_a_passphrases_sha256(tmp_path: Path) -
         read_key(tmp_path / "missing")
 
 
+def send_raw(link: Link, data: bytes) -> None:
+    """Bytes from `link`'s own socket, so the receiver sees its established peer."""
+    link.sock.sendto(data, link.peer)
+
+
+def packed(
+    msg: mavlink.MAVLink_message, system: int = 255, key: bytes | None = None, stamp: int = 0
+) -> bytes:
+    mav = mavlink.MAVLink(None, system, 190)
+    if key is not None:
+        mav.signing.secret_key, mav.signing.sign_outgoing = key, True
+        mav.signing.timestamp = stamp or signing_now()
+    return bytes(msg.pack(mav))
+
+
+def beat() -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)
+
+
 def test_garbage_in_one_datagram_never_swallows_the_message_in_the_next() -> None:
     server, client = pair()
     heartbeat(client)
     assert receive(server)[0].get_type() == "HEARTBEAT"
-    raw_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    good = mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(mavlink.MAVLink(None, 255, 190))
-    raw_sock.sendto(good[:9], ("127.0.0.1", server.bound.port))  # a header that promises more bytes
-    raw_sock.sendto(good, ("127.0.0.1", server.bound.port))
-    raw_sock.sendto(bytes([0xFD]) + random.Random(1).randbytes(200), ("127.0.0.1", server.bound.port))
-    raw_sock.sendto(good, ("127.0.0.1", server.bound.port))
-    raw_sock.sendto(b"hello" + good[:-1] + bytes([good[-1] ^ 0xFF]), ("127.0.0.1", server.bound.port))
-    raw_sock.sendto(good, ("127.0.0.1", server.bound.port))
+    good = packed(beat())
+    send_raw(client, good[:9])  # a header that promises more bytes
+    send_raw(client, good)
+    send_raw(client, bytes([0xFD]) + random.Random(1).randbytes(200))
+    send_raw(client, good)
+    send_raw(client, b"hello" + good[:-1] + bytes([good[-1] ^ 0xFF]))
+    send_raw(client, good)
     got = receive(server, want=3)
     assert [m.get_type() for m in got] == ["HEARTBEAT"] * 3
     assert server.dropped["truncated"] == 2 and server.dropped["malformed"] >= 2  # prefix, CRC
-    raw_sock.close()
 
 
 def test_signing_accepts_the_key_and_drops_unsigned_forged_and_replayed_messages() -> None:
-    server, signed = pair(KEY, KEY)
-    unsigned = Link(Address("udpout", "127.0.0.1", server.bound.port), 255, 191)
-    forger = Link(Address("udpout", "127.0.0.1", server.bound.port), 255, 192, hashlib.sha256(b"x").digest())
-    heartbeat(signed)
-    assert len(receive(server)) == 1
-    heartbeat(unsigned)
-    heartbeat(forger)
+    server, client = pair(KEY, KEY)
+    heartbeat(client)
+    (first,) = receive(server)
+    send_raw(client, packed(beat()))
+    send_raw(client, packed(beat(), key=hashlib.sha256(b"x").digest()))
+    send_raw(client, bytes(first.get_msgbuf()))  # the same signed bytes again
+    send_raw(client, packed(beat(), system=7, key=KEY, stamp=signing_now() - 7_000_000))  # a minute old
     assert receive(server, timeout=0.3) == []
-    assert server.dropped["unsigned"] == 1 and server.dropped["bad_signature"] == 1
-    # replay: the same signed bytes again
-    capture = Link(Address("udpin", "127.0.0.1", 0), 1, 1, KEY)
-    copier = Link(Address("udpout", "127.0.0.1", capture.bound.port), 255, 190, KEY)
-    heartbeat(copier)
-    (msg,) = receive(capture)
-    replay_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    replay_sock.sendto(bytes(msg.get_msgbuf()), ("127.0.0.1", capture.bound.port))
-    assert receive(capture, timeout=0.3) == [] and capture.dropped["replayed"] == 1
-    heartbeat(copier)  # a fresh signature with a newer timestamp is fine
-    assert len(receive(capture)) == 1
-    # a stream that appears with a timestamp more than a minute old is a replay too
-    old = mavlink.MAVLink(None, 255, 193)
-    old.signing.secret_key, old.signing.sign_outgoing = KEY, True
-    old.signing.timestamp = signing_now() - 7_000_000
-    stale = mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(old)
-    replay_sock.sendto(stale, ("127.0.0.1", capture.bound.port))
-    assert receive(capture, timeout=0.3) == [] and capture.dropped["replayed"] == 2
-    # but a Link that has been sending for long keeps its signing clock on the wall clock, so a
+    assert dict(server.dropped) == {"unsigned": 1, "bad_signature": 1, "replayed": 2}
+    heartbeat(client)  # a fresh signature with a newer timestamp is fine
+    assert len(receive(server)) == 1
+    # a Link that has been sending for long keeps its signing clock on the wall clock, so a
     # receiver that joins minutes later accepts it (pymavlink alone adds 10 µs per packet)
-    veteran = Link(Address("udpout", "127.0.0.1", capture.bound.port), 255, 194, KEY)
+    late, veteran = pair(KEY, KEY)
     veteran.mav.signing.timestamp = signing_now() - 30_000_000
     heartbeat(veteran)
-    assert len(receive(capture)) == 1
-    replay_sock.close()
+    assert len(receive(late)) == 1
 
 
-def test_only_a_sender_of_acceptable_messages_becomes_an_udpin_links_peer() -> None:
+def test_a_link_hears_only_its_peer() -> None:
     server, client = pair(KEY, KEY)
     heartbeat(client)
     assert len(receive(server)) == 1
+    intruder = Link(Address("udpout", "127.0.0.1", server.bound.port), 255, 190, KEY)
+    heartbeat(intruder)  # validly signed, but not the peer this listening link has
+    assert receive(server, timeout=0.3) == [] and server.dropped["foreign_sender"] == 1
+    heartbeat(server)  # goes to the peer, not the intruder
+    assert len(receive(client)) == 1 and receive(intruder, timeout=0.2) == []
+    stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    stranger.sendto(packed(beat(), key=KEY), ("127.0.0.1", client.bound.port))  # udpout hears its target only
+    assert receive(client, timeout=0.3) == [] and client.dropped["foreign_sender"] == 1
+    stranger.close()
+
+
+def test_only_a_sender_of_acceptable_messages_becomes_an_udpin_links_peer() -> None:
+    server = Link(Address("udpin", "127.0.0.1", 0), 1, 1, KEY)
     attacker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     attacker.bind(("127.0.0.1", 0))
     attacker.sendto(b"\x00garbage", ("127.0.0.1", server.bound.port))
-    unsigned = mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(mavlink.MAVLink(None, 9, 9))
-    attacker.sendto(unsigned, ("127.0.0.1", server.bound.port))
-    assert receive(server, timeout=0.3) == []
+    attacker.sendto(packed(beat()), ("127.0.0.1", server.bound.port))  # unsigned
+    assert receive(server, timeout=0.3) == [] and server.peer is None
+    client = Link(Address("udpout", "127.0.0.1", server.bound.port), 255, 190, KEY)
+    heartbeat(client)
+    assert len(receive(server)) == 1
     heartbeat(server)  # goes to the peer that spoke validly, not to the attacker
     assert len(receive(client)) == 1
     attacker.close()
-
-
-def test_long_status_texts_travel_in_chunks_and_short_ones_whole() -> None:
-    assert len(statustexts("armed", 6, 1)) == 1 and statustexts("armed", 6, 1)[0].id == 0
-    text = "param refused: TPFC_REPLAN_THR: can only change while disarmed"
-    chunks = statustexts(text, 4, 7)
-    assert b"".join(c.text.encode() if isinstance(c.text, str) else c.text for c in chunks) == text.encode()
-    assert {c.id for c in chunks} == {7} and [c.chunk_seq for c in chunks] == list(range(len(chunks)))
 
 
 def test_the_tlog_holds_every_message_in_and_out_for_pymavlink(tmp_path: Path) -> None:
@@ -199,3 +207,14 @@ def test_parameters_refuse_out_of_range_read_only_and_armed_changes_with_the_rea
             params.set(name, value, armed)
     params.set("CTL_U0_MAX", 0.5, armed=False)
     assert params.bounds()[1][0] == 0.5 and params["TPFC_EPS"] == 0.2
+
+
+def test_long_status_texts_travel_in_chunks_and_short_ones_whole() -> None:
+    assert len(statustexts("armed", 6, 1)) == 1 and statustexts("armed", 6, 1)[0].id == 0
+    text = "param refused: TPFC_REPLAN_THR: can only change while disarmed — ε, μ and friends"
+    chunks = statustexts(text, 4, 7)
+    mav = mavlink.MAVLink(None, 1, 1)
+    # pymavlink shows char arrays as ASCII; the wire holds the UTF-8 bytes after the severity
+    wire = [bytes(c.pack(mav))[11:61].split(b"\0")[0] for c in chunks]
+    assert b"".join(wire).decode() == text and all(part.decode() for part in wire)  # whole characters
+    assert {c.id for c in chunks} == {7} and [c.chunk_seq for c in chunks] == list(range(len(chunks)))

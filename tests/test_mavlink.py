@@ -51,13 +51,21 @@ def armed(m: mavlink.MAVLink_message) -> bool:
 
 
 def arm_until_accepted(gcs: mavutil.mavudp, timeout: float = 120.0) -> None:
-    """Arm, retrying while the vehicle refuses because the companion is still planning."""
+    """Arm, retrying while the vehicle refuses because the companion is still planning; the
+    vehicle's armed heartbeat (sent before the ACK) must be among what came back."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
-        ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=1.0)
-        if ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED:
-            return
+        seen_armed, until = False, time.monotonic() + 1.0
+        while time.monotonic() < until:
+            m = gcs.recv_match(type=["COMMAND_ACK", "HEARTBEAT"], blocking=True, timeout=0.1)
+            if m is not None and m.get_type() == "HEARTBEAT":
+                seen_armed |= armed(m)
+            elif m is not None and m.result == mavlink.MAV_RESULT_ACCEPTED:
+                assert seen_armed, "ACK without the armed heartbeat before it"
+                return
+            elif m is not None:
+                break
         time.sleep(0.5)
     raise AssertionError("the vehicle never accepted arming")
 
@@ -147,7 +155,6 @@ def test_a_ground_station_sets_parameters_uploads_a_goal_arms_and_sees_it_reache
         item = wait_for(gcs, "MISSION_ITEM_INT")
         assert item.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
         arm_until_accepted(gcs)
-        wait_for(gcs, "HEARTBEAT", armed, timeout=5)
         pos, done = None, None
         for _ in range(3000):  # watch the position until the vehicle says how the episode ended
             msg = gcs.recv_match(type=["LOCAL_POSITION_NED", "STATUSTEXT"], blocking=True, timeout=0.1)
@@ -202,7 +209,8 @@ def test_with_signing_an_unsigned_arm_is_dropped_and_a_signed_one_accepted(tmp_p
     key = read_key(key_file)
     gcs = ground_station()  # no key yet: it can read signed messages but its own are unsigned
     signing = ("--signing-key", str(key_file))
-    with flight(tmp_path, "car", gcs, signing, signing) as (vehicle, _):
+    # lockstep at 5× real time: the episode (4.6 s) is still running when the disarm arrives
+    with flight(tmp_path, "car", gcs, (*signing, "--speed", "5"), signing) as (vehicle, _):
         wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1)
         wait_for(gcs, "NAMED_VALUE_INT", lambda m: m.name == "PLAN_REV" and m.value > 0, timeout=120)
         for _ in range(3):
@@ -214,7 +222,6 @@ def test_with_signing_an_unsigned_arm_is_dropped_and_a_signed_one_accepted(tmp_p
         assert not armed(hb)
         gcs.setup_signing(key, sign_outgoing=True)
         arm_until_accepted(gcs, timeout=10)
-        wait_for(gcs, "HEARTBEAT", armed, timeout=5)
         gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 0, 0, 0, 0, 0, 0)
         assert wait_for(gcs, "COMMAND_ACK").result == mavlink.MAV_RESULT_ACCEPTED
         assert vehicle.wait(timeout=30) == 0
@@ -227,7 +234,8 @@ def test_a_burst_of_random_and_mutated_packets_leaves_the_vehicle_answering_and_
 ) -> None:
     gcs = ground_station()
     rng = random.Random(7)
-    with flight(tmp_path, "car", gcs, ("--eps", "0.1", "--episodes", "2"), ("--arm",)) as (vehicle, _):
+    sim = ("--eps", "0.1", "--episodes", "2", "--speed", "5")  # 4.6 s: the burst lands mid-episode
+    with flight(tmp_path, "car", gcs, sim, ("--arm",)) as (vehicle, _):
         wait_for(gcs, "HEARTBEAT", armed, timeout=120)
         sock, (addr,) = gcs.port, gcs.clients  # the vehicle's address, learnt from its datagrams
         # well-formed messages with values nobody can use, commands it must refuse, impostors
