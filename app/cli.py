@@ -21,7 +21,6 @@ if TYPE_CHECKING:
 # Commands import what they use when they run: `tpfc control` must print its port at once.
 
 GCS_DEFAULT = "udpout:127.0.0.1:14550"  # PX4 SITL's ground-station port
-COMPANION_COMPONENT = 191  # MAV_COMP_ID_ONBOARD_COMPUTER
 
 
 class Nominal(NamedTuple):
@@ -251,11 +250,11 @@ def cmd_sim(args: argparse.Namespace) -> None:
 
 
 def cmd_control(args: argparse.Namespace) -> None:
-    from app.link import Link, Tlog, parse_address
+    from app.link import COMPANION_ID, Link, Tlog, parse_address
 
     address = parse_address(args.connect)
     tlog = Tlog(args.tlog) if args.tlog else None
-    link = Link(address, 1, COMPANION_COMPONENT, _signing_key(args.signing_key), tlog, link_id=2)
+    link = Link(address, *COMPANION_ID, _signing_key(args.signing_key), tlog, link_id=2)
     if address.mode == "udpin":
         print(f"listening on {link.bound}", flush=True)  # before the solver imports: `tpfc run` waits
     from app.companion import Companion, ControlOptions

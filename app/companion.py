@@ -24,7 +24,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from app.frames import Origin
-from app.link import Link, statustexts
+from app.link import COMPANION_ID, VEHICLE_ID, Link, statustexts
 from app.methods import make_policy, scenario_guess
 from app.scenarios import Scenario, with_overrides
 from app.telemetry import STATE_ARRAY, waypoint_goal
@@ -32,7 +32,7 @@ from controllers.guess import GuessError
 from controllers.planner import PlanningError
 from controllers.policy import Policy
 
-VEHICLE = (1, mavlink.MAV_COMP_ID_AUTOPILOT1)
+VEHICLE, ME = VEHICLE_ID, COMPANION_ID
 RETRY_S = 0.5
 INBOX = 2000  # messages kept for the waiting code; older ones make way (telemetry, mostly)
 VEHICLE_SILENCE_S = 5.0  # no message from the vehicle this long in an episode → give up
@@ -93,6 +93,8 @@ class Companion:
         if not ready:
             return
         for msg in self.link.receive():
+            if msg.get_type() == "COMMAND_LONG" and (msg.target_system, msg.target_component) == ME:
+                self._answer(msg)
             if (msg.get_srcSystem(), msg.get_srcComponent()) != VEHICLE:
                 continue
             kind = msg.get_type()
@@ -105,6 +107,17 @@ class Companion:
             elif kind == "NAMED_VALUE_INT" and msg.name == "CFG_REV":
                 self.cfg_rev = msg.value
             self.inbox.append(msg)
+
+    def _answer(self, msg: mavlink.MAVLink_message) -> None:
+        """A command addressed to the companion (a GCS's, routed by the vehicle): it takes none but
+        a request for its heartbeat, and says so."""
+        heartbeat = (
+            msg.command == mavlink.MAV_CMD_REQUEST_MESSAGE and msg.param1 == mavlink.MAVLINK_MSG_ID_HEARTBEAT
+        )
+        if heartbeat:
+            self.next_heartbeat = 0.0
+        result = mavlink.MAV_RESULT_ACCEPTED if heartbeat else mavlink.MAV_RESULT_UNSUPPORTED
+        self.link.mav.command_ack_send(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
 
     def _send_plan_rev(self) -> None:
         self.link.mav.named_value_int_send(0, b"PLAN_REV", self.plan_rev)

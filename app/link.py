@@ -25,6 +25,9 @@ from pymavlink.dialects.v20 import common as mavlink
 _SIGNING_EPOCH = 1420070400
 _REPLAY_WINDOW = 6_000_000  # a new stream may start at most one minute behind our clock
 PEER_SILENCE_S = 5.0
+# (system, component) of the two endpoints, as PX4 numbers an autopilot and its onboard computer
+VEHICLE_ID = (1, mavlink.MAV_COMP_ID_AUTOPILOT1)
+COMPANION_ID = (1, mavlink.MAV_COMP_ID_ONBOARD_COMPUTER)
 
 
 @dataclass(frozen=True)

@@ -23,13 +23,13 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from app.failsafe import HOVER_S, LANDED_Z_M, STOP_S, hover_land_control, stop_control
 from app.frames import Origin, model_pose
-from app.link import Link, statustexts
+from app.link import VEHICLE_ID, Link, statustexts
 from app.params import ParamError, Params
 from app.physics_plant import SinglePhysics
 from app.scenarios import Scenario, with_overrides
 from app.telemetry import TELEMETRY, Snapshot, goal_item, state_array, waypoint_goal
 
-SYSTEM, COMPONENT = 1, mavlink.MAV_COMP_ID_AUTOPILOT1
+SYSTEM, COMPONENT = VEHICLE_ID
 COMPANION_SILENCE_S = 3.0  # no companion heartbeat this long → arming refused
 MAX_MISSION_ITEMS = 64  # the goal is one waypoint; longer uploads are refused, not stored
 UPLOAD_TIMEOUT_S = 5.0  # an upload silent this long is abandoned
@@ -94,7 +94,9 @@ class Vehicle:
         self.model, self.nu, self.dt = pb.model.name, pb.model.nu, pb.model.dt
         self.dt_us = round(self.dt * 1e6)
         self.goal = pb.cost.goal.copy()
-        self.cfg_rev = 1  # goal or planning parameters changed → the companion must re-plan
+        # goal or planning parameters changed → the companion must re-plan; counted from the boot
+        # time, so a restarted vehicle never repeats a revision an old companion planned for
+        self.cfg_rev = int(time.time()) % 2**30
         self.plan_rev = 0  # the revision the companion says it has planned for
         self.companion_seen = -np.inf
         self.armed, self.custom_mode = False, 0

@@ -154,18 +154,36 @@ def test_a_ground_station_sets_parameters_uploads_a_goal_arms_and_sees_it_reache
         gcs.mav.mission_request_int_send(1, 1, 0)
         item = wait_for(gcs, "MISSION_ITEM_INT")
         assert item.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        # a hair-trigger replan threshold: the companion re-plans for it, then replans in flight
+        gcs.mav.param_set_send(1, 1, b"TPFC_REPLAN_THR", 0.002, mavlink.MAV_PARAM_TYPE_REAL32)
+        wait_for(gcs, "PARAM_VALUE", lambda m: m.param_id == "TPFC_REPLAN_THR")
+        # routing: a command for the companion reaches it through the vehicle, and its answer us
+        gcs.mav.command_long_send(1, 191, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, 0, 0, 0, 0, 0, 0, 0)
+        ack = wait_for(gcs, "COMMAND_ACK", lambda m: m.get_srcComponent() == 191, timeout=120)
+        assert ack.result == mavlink.MAV_RESULT_ACCEPTED
         arm_until_accepted(gcs)
-        pos, done = None, None
-        for _ in range(3000):  # watch the position until the vehicle says how the episode ended
-            msg = gcs.recv_match(type=["LOCAL_POSITION_NED", "STATUSTEXT"], blocking=True, timeout=0.1)
-            if msg is not None and msg.get_type() == "LOCAL_POSITION_NED":
+        pos, done, fractions, replans = None, None, [], 0
+        for _ in range(3000):  # watch until the vehicle says how the episode ended
+            kinds = ["LOCAL_POSITION_NED", "STATUSTEXT", "NAMED_VALUE_FLOAT"]
+            msg = gcs.recv_match(type=kinds, blocking=True, timeout=0.1)
+            if msg is None:
+                continue
+            if msg.get_type() == "LOCAL_POSITION_NED":
                 pos = msg
-            elif msg is not None and ("goal reached" in msg.text or "episode over" in msg.text):
+            elif msg.get_type() == "NAMED_VALUE_FLOAT" and msg.get_srcComponent() == 191:
+                fractions.append(msg.value)
+            elif msg.get_type() == "STATUSTEXT" and msg.text.startswith("replanned"):
+                replans += 1
+            elif msg.get_type() == "STATUSTEXT" and (
+                "goal reached" in msg.text or "episode over" in msg.text
+            ):
                 done = msg.text
                 break
         assert done is not None and "goal reached" in done and pos is not None
+        assert len(fractions) > 100 and max(fractions) > 0.002 and replans >= 1
         assert vehicle.wait(timeout=30) == 0 and companion.wait(timeout=30) == 0
     record = json.loads((tmp_path / "episode-000.json").read_text())
+    assert json.loads((tmp_path / "companion-000.json").read_text())["replans"] == replans
     assert record["eps"] == pytest.approx(0.05, abs=1e-7)  # parameters travel as float32
     assert record["goal"][:2] == pytest.approx([4.7, 5.0], abs=0.012)  # and waypoints in 1e-7°
     assert record["collision_step"] is None and record["goal_distance_m"] < 0.2
