@@ -11,19 +11,21 @@ replay window before it verifies the hash, so one forged packet could lock a rea
 from __future__ import annotations
 
 import hashlib
+import json
 import socket
 import struct
 import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, TextIO
 
 from pymavlink.dialects.v20 import common as mavlink
 
 # MAVLink signing timestamps count 10 µs units since 2015-01-01 00:00:00 UTC
 _SIGNING_EPOCH = 1420070400
 _REPLAY_WINDOW = 6_000_000  # a new stream may start at most one minute behind our clock
+REJECT_LOG_BYTES = 50_000_000
 PEER_SILENCE_S = 5.0
 # (system, component) of the two endpoints, as PX4 numbers an autopilot and its onboard computer
 VEHICLE_ID = (1, mavlink.MAV_COMP_ID_AUTOPILOT1)
@@ -77,18 +79,38 @@ def signing_now() -> int:
 
 
 class Tlog:
-    """A telemetry log: per message an 8-byte big-endian µs timestamp, then the message's bytes."""
+    """A telemetry log: per message an 8-byte big-endian µs timestamp, then the message's bytes.
+
+    pymavlink's log reader loses its place on bytes that are not a message, so the datagrams a
+    link drops go beside it, to `NAME.rejected.jsonl` (time, sender, reasons, hex bytes; at most
+    REJECT_LOG_BYTES, then only counted): together the two hold every byte received."""
 
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file: BinaryIO = path.open("wb")
+        self.rejected_path = path.with_suffix(".rejected.jsonl")
+        self.rejected: TextIO | None = None
+        self.rejected_bytes = 0
 
     def write(self, buf: bytes) -> None:
         self.file.write(struct.pack(">Q", int(time.time() * 1e6)) + bytes(buf))
         self.file.flush()  # a killed process keeps everything up to its last message
 
+    def reject(self, sender: tuple[str, int], reasons: list[str], data: bytes) -> None:
+        if self.rejected_bytes > REJECT_LOG_BYTES:
+            return
+        if self.rejected is None:
+            self.rejected = self.rejected_path.open("w")
+        line = json.dumps({"t": time.time(), "from": f"{sender[0]}:{sender[1]}", "reasons": reasons,
+                           "hex": data.hex()})  # fmt: skip
+        self.rejected.write(line + "\n")
+        self.rejected.flush()
+        self.rejected_bytes += len(line) + 1
+
     def close(self) -> None:
         self.file.close()
+        if self.rejected is not None:
+            self.rejected.close()
 
 
 class _Mavlink(mavlink.MAVLink):
@@ -187,13 +209,22 @@ class Link:
             except OSError:
                 continue  # an ICMP error for an earlier send
             if not self._from_peer(sender):
-                self.dropped["foreign_sender"] += 1
+                self._drop("foreign_sender", sender, data)
                 continue
+            before = self.dropped.copy()
             accepted = self._parse(data)
+            reasons = sorted(k for k, n in self.dropped.items() if n > before[k])
+            if reasons and self.tlog is not None:
+                self.tlog.reject(sender, reasons, data)
             if accepted:
                 self.peer, self.peer_heard = sender, time.monotonic()
             out.extend(accepted)
         return out
+
+    def _drop(self, reason: str, sender: tuple[str, int], data: bytes) -> None:
+        self.dropped[reason] += 1
+        if self.tlog is not None:
+            self.tlog.reject(sender, [reason], data)
 
     def _from_peer(self, sender: tuple[str, int]) -> bool:
         """An `udpout` link hears only the address it sends to; an `udpin` link, once a sender of

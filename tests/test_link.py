@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import random
 import select
 import socket
@@ -157,7 +158,12 @@ def test_the_tlog_holds_every_message_in_and_out_for_pymavlink(tmp_path: Path) -
     heartbeat(client)
     receive(server)
     server.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"hello")
+    send_raw(client, b"\xfdgarbage")
+    receive(server, timeout=0.3)
     tlog.close()
+    (line,) = (tmp_path / "x.rejected.jsonl").read_text().splitlines()  # the bytes the tlog cannot hold
+    rejected = json.loads(line)
+    assert bytes.fromhex(rejected["hex"]) == b"\xfdgarbage" and rejected["reasons"] == ["truncated"]
     log = mavutil.mavlink_connection(str(tmp_path / "x.tlog"))
     kinds = []
     while (m := log.recv_match()) is not None:

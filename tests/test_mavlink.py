@@ -301,6 +301,7 @@ def test_a_burst_of_random_and_mutated_packets_leaves_the_vehicle_answering_and_
     dropped = record["dropped"]["gcs"]
     assert dropped.get("malformed", 0) + dropped.get("truncated", 0) >= 300
     assert dropped["spoofed"] == 1 and dropped["control_not_from_companion"] == 1
+    assert len((tmp_path / "vehicle.rejected.jsonl").read_text().splitlines()) >= 300  # kept, not lost
     assert np.array_equal(np.array(record["x"]), reference)  # lockstep: the very same trajectory
 
 
