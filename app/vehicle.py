@@ -5,7 +5,7 @@ addressed to somebody else are routed to the other link unchanged; broadcasts ar
 routed. Disarmed, the world stands still; arming resets it to the scenario's start and begins an
 episode of N control periods. In lockstep the vehicle advances one period only when the control
 stamped with the current state's `time_usec` arrives; in real time it advances on the wall clock
-and holds the last control. Armed with no control for FS_TIMEOUT seconds → failsafe.
+and holds each control for one period. Armed with no control for FS_TIMEOUT seconds → failsafe.
 """
 
 from __future__ import annotations
@@ -24,15 +24,14 @@ from pymavlink.dialects.v20 import common as mavlink
 from app.failsafe import HOVER_S, LANDED_Z_M, STOP_S, hover_land_control, stop_control
 from app.frames import Origin, model_pose
 from app.link import VEHICLE_ID, Link, statustexts
+from app.mission import MISSION_MESSAGES, MissionServer
 from app.params import ParamError, Params
 from app.physics_plant import SinglePhysics
 from app.scenarios import Scenario, with_overrides
-from app.telemetry import TELEMETRY, Snapshot, goal_item, state_array, waypoint_goal
+from app.telemetry import TELEMETRY, Snapshot, state_array
 
 SYSTEM, COMPONENT = VEHICLE_ID
 COMPANION_SILENCE_S = 3.0  # no companion heartbeat this long → arming refused
-MAX_MISSION_ITEMS = 64  # the goal is one waypoint; longer uploads are refused, not stored
-UPLOAD_TIMEOUT_S = 5.0  # an upload silent this long is abandoned
 
 
 @dataclass
@@ -47,16 +46,6 @@ class SimOptions:
     episodes: int | None = None  # stop after this many; None: serve until interrupted
     out: Path = Path("out/sim")
     quiet: bool = False
-
-
-@dataclass
-class Upload:
-    """A mission upload in progress (the mission protocol sends items one by one, in order)."""
-
-    link: Link
-    count: int
-    next_seq: int = 0
-    touched: float = field(default_factory=time.monotonic)
 
 
 def _whole(value: float, upper: int) -> int | None:
@@ -93,7 +82,6 @@ class Vehicle:
         pb = sc.problem
         self.model, self.nu, self.dt = pb.model.name, pb.model.nu, pb.model.dt
         self.dt_us = round(self.dt * 1e6)
-        self.goal = pb.cost.goal.copy()
         # goal or planning parameters changed → the companion must re-plan; counted from the boot
         # time, so a restarted vehicle never repeats a revision an old companion planned for
         self.cfg_rev = int(time.time()) % 2**30
@@ -106,7 +94,7 @@ class Vehicle:
         self.clock_us = 0  # simulation time, continuing across episodes
         self.intervals = {mid: (1.0 / hz if hz > 0 else 0.0) for mid, (_, hz) in TELEMETRY.items()}
         self.last_sent: dict[int, float] = {}
-        self.upload: Upload | None = None
+        self.mission = MissionServer(sc, self.origin, self.announce, self._reconfigured, lambda: self.armed)
         self.text_id = 0
         self.started = time.monotonic()
         self.next_heartbeat = 0.0
@@ -253,7 +241,12 @@ class Vehicle:
                 if other is not link:
                     other.write(msg.get_msgbuf())
         if for_us:
-            handler = getattr(self, f"_on_{msg.get_type().lower()}", None)
+            kind = msg.get_type()
+            handler = (
+                self.mission.handle
+                if kind in MISSION_MESSAGES
+                else getattr(self, f"_on_{kind.lower()}", None)
+            )
             if handler is None:
                 return
             try:
@@ -358,108 +351,8 @@ class Vehicle:
                 link.send(self._param_value(self.params.index[msg.param_id]))
             return
         if p.planning and changed:
-            self.cfg_rev += 1
+            self._reconfigured()
         self._broadcast(self._param_value(self.params.index[p.name]))
-
-    # mission: the goal as one waypoint
-
-    def _mission_ack(self, link: Link, msg: mavlink.MAVLink_message, result: int) -> None:
-        kind = getattr(msg, "mission_type", mavlink.MAV_MISSION_TYPE_MISSION)
-        link.send(
-            mavlink.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(), result, kind)
-        )
-
-    def _on_mission_count(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_UNSUPPORTED)
-        if self.armed:
-            self.announce("mission refused: armed", mavlink.MAV_SEVERITY_WARNING)
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
-        if msg.count == 0:  # the protocol's empty upload: no mission, so the scenario's goal
-            return self._on_mission_clear_all(link, msg)
-        if msg.count > MAX_MISSION_ITEMS:
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_NO_SPACE)
-        self.upload = Upload(link, msg.count)
-        self._request_item(link, msg, 0)
-
-    def _request_item(self, link: Link, msg: mavlink.MAVLink_message, seq: int) -> None:
-        link.send(
-            mavlink.MAVLink_mission_request_int_message(msg.get_srcSystem(), msg.get_srcComponent(), seq, 0)
-        )
-
-    def _on_mission_item_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        """Items in order, as the mission protocol has them; the last one is the goal."""
-        up, now = self.upload, time.monotonic()
-        if up is None or up.link is not link:
-            return  # not part of an upload in progress (another link's stays untouched)
-        if now - up.touched > UPLOAD_TIMEOUT_S or msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-            self.upload = None
-            return
-        if self.armed:
-            self.upload = None
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
-        if msg.seq != up.next_seq:
-            return self._request_item(link, msg, up.next_seq)
-        up.next_seq, up.touched = up.next_seq + 1, now
-        if up.next_seq < up.count:
-            return self._request_item(link, msg, up.next_seq)
-        self.upload = None
-        try:
-            goal = self._goal_of(msg)
-        except ValueError as err:
-            reason = str(err).replace(f"{self.sc.path}: ", "")
-            self.announce(f"mission refused: {reason}", mavlink.MAV_SEVERITY_WARNING)
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID)
-        self.goal, self.cfg_rev = goal, self.cfg_rev + 1
-        self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
-        self.announce(f"goal set: {', '.join(f'{v:.2f}' for v in goal[: self._point_dims()])}")
-
-    def _point_dims(self) -> int:
-        return 3 if self.model == "quadrotor" else 2
-
-    def _goal_of(self, item: mavlink.MAVLink_message) -> np.ndarray:
-        """The goal of an uploaded waypoint, as the vehicle will serve it back: the companion
-        decodes that item with the same origin, so both ends hold the very same goal."""
-        base = self.sc.problem.cost.goal
-        uploaded = waypoint_goal(base, self.model, item, self.origin)
-        goal = waypoint_goal(base, self.model, self._served_item(uploaded), self.origin)
-        with_overrides(self.sc, goal=goal)  # raises ScenarioError if the goal lies inside an obstacle
-        return goal
-
-    def _served_item(self, goal: np.ndarray) -> mavlink.MAVLink_message:
-        d = self._point_dims()
-        enu = np.zeros(3)
-        enu[:d] = goal[:d]
-        return goal_item(enu, float(goal[5 if self.model == "quadrotor" else 2]), self.origin)
-
-    def _on_mission_request_list(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        count = 1 if msg.mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
-        link.send(
-            mavlink.MAVLink_mission_count_message(
-                msg.get_srcSystem(), msg.get_srcComponent(), count, msg.mission_type
-            )
-        )
-
-    def _on_mission_request_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_UNSUPPORTED)
-        if msg.seq != 0:
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID_SEQUENCE)
-        item = self._served_item(self.goal)
-        item.target_system, item.target_component = msg.get_srcSystem(), msg.get_srcComponent()
-        link.send(item)
-
-    _on_mission_request = _on_mission_request_int  # MAVLink 1 GCSes ask this way; the answer is INT
-
-    def _on_mission_clear_all(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:  # no fence or rally points to clear
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
-        if self.armed:
-            return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
-        if not np.array_equal(self.goal, self.sc.problem.cost.goal):
-            self.goal, self.cfg_rev = self.sc.problem.cost.goal.copy(), self.cfg_rev + 1
-            self.announce("goal cleared: the scenario's")
-        self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
 
     # controls
 
@@ -499,6 +392,10 @@ class Vehicle:
             sc, self.params["TPFC_EPS"], int(self.params["SIM_SEED"]), self.params["SIM_FRICTION"]
         )
 
+    def _reconfigured(self) -> None:
+        """The goal or a planning parameter changed: the companion must plan again before arming."""
+        self.cfg_rev += 1
+
     def _prearm_problem(self) -> str | None:
         silent = time.monotonic() - self.companion_seen
         if silent > COMPANION_SILENCE_S:
@@ -515,7 +412,7 @@ class Vehicle:
             self.announce(f"arming refused: {problem}", mavlink.MAV_SEVERITY_WARNING)
             return mavlink.MAV_RESULT_TEMPORARILY_REJECTED
         lo, hi = self.params.bounds()
-        sc = with_overrides(self.sc, goal=self.goal, u_lower=lo, u_upper=hi)
+        sc = with_overrides(self.sc, goal=self.mission.goal, u_lower=lo, u_upper=hi)
         self.plant.plant.close()
         self.plant = self._build_plant(sc)
         self.x = self.x_prev = self.plant.reset([self.episodes_done])[0]

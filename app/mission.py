@@ -1,0 +1,158 @@
+"""The mission protocol over the vehicle's goal: one waypoint, uploaded and downloaded.
+
+Uploads follow MAVLink's mission protocol (MISSION_COUNT, then each MISSION_ITEM_INT asked for
+in order, then MISSION_ACK); the last item is the goal. The goal is kept as it will be served
+back (a GLOBAL_RELATIVE_ALT_INT waypoint at the vehicle's origin), so a companion that downloads
+it decodes the very same numbers.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from app.frames import Origin
+from app.link import Link
+from app.scenarios import Scenario, with_overrides
+from app.telemetry import goal_item, waypoint_goal
+
+MAX_MISSION_ITEMS = 64  # the goal is one waypoint; longer uploads are refused, not stored
+UPLOAD_TIMEOUT_S = 5.0  # an upload silent this long is abandoned
+MISSION_MESSAGES = frozenset(
+    {"MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_REQUEST_LIST", "MISSION_REQUEST_INT", "MISSION_REQUEST",
+     "MISSION_CLEAR_ALL"}
+)  # fmt: skip
+
+
+@dataclass
+class Upload:
+    """A mission upload in progress (the mission protocol sends items one by one, in order)."""
+
+    link: Link
+    count: int
+    next_seq: int = 0
+    touched: float = field(default_factory=time.monotonic)
+
+
+class MissionServer:
+    """The goal and its mission protocol; `armed` says whether changes are allowed now."""
+
+    def __init__(
+        self,
+        sc: Scenario,
+        origin: Origin,
+        announce: Callable[..., None],
+        changed: Callable[[], None],
+        armed: Callable[[], bool],
+    ) -> None:
+        self.sc, self.origin, self.announce, self.changed, self.armed = sc, origin, announce, changed, armed
+        self.model = sc.problem.model.name
+        self.goal = sc.problem.cost.goal.copy()
+        self.upload: Upload | None = None
+
+    def handle(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        getattr(self, f"_on_{msg.get_type().lower()}")(link, msg)
+
+    def _mission_ack(self, link: Link, msg: mavlink.MAVLink_message, result: int) -> None:
+        kind = getattr(msg, "mission_type", mavlink.MAV_MISSION_TYPE_MISSION)
+        link.send(
+            mavlink.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(), result, kind)
+        )
+
+    def _on_mission_count(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_UNSUPPORTED)
+        if self.armed():
+            self.announce("mission refused: armed", mavlink.MAV_SEVERITY_WARNING)
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
+        if msg.count == 0:  # the protocol's empty upload: no mission, so the scenario's goal
+            return self._on_mission_clear_all(link, msg)
+        if msg.count > MAX_MISSION_ITEMS:
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_NO_SPACE)
+        self.upload = Upload(link, msg.count)
+        self._request_item(link, msg, 0)
+
+    def _request_item(self, link: Link, msg: mavlink.MAVLink_message, seq: int) -> None:
+        link.send(
+            mavlink.MAVLink_mission_request_int_message(msg.get_srcSystem(), msg.get_srcComponent(), seq, 0)
+        )
+
+    def _on_mission_item_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        """Items in order, as the mission protocol has them; the last one is the goal."""
+        up, now = self.upload, time.monotonic()
+        if up is None or up.link is not link:
+            return  # not part of an upload in progress (another link's stays untouched)
+        if now - up.touched > UPLOAD_TIMEOUT_S or msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
+            self.upload = None
+            return
+        if self.armed():
+            self.upload = None
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
+        if msg.seq != up.next_seq:
+            return self._request_item(link, msg, up.next_seq)
+        up.next_seq, up.touched = up.next_seq + 1, now
+        if up.next_seq < up.count:
+            return self._request_item(link, msg, up.next_seq)
+        self.upload = None
+        try:
+            goal = self._goal_of(msg)
+        except ValueError as err:
+            reason = str(err).replace(f"{self.sc.path}: ", "")
+            self.announce(f"mission refused: {reason}", mavlink.MAV_SEVERITY_WARNING)
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID)
+        self.goal = goal
+        self.changed()
+        self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
+        self.announce(f"goal set: {', '.join(f'{v:.2f}' for v in goal[: self._point_dims()])}")
+
+    def _point_dims(self) -> int:
+        return 3 if self.model == "quadrotor" else 2
+
+    def _goal_of(self, item: mavlink.MAVLink_message) -> np.ndarray:
+        """The goal of an uploaded waypoint, as the vehicle will serve it back: the companion
+        decodes that item with the same origin, so both ends hold the very same goal."""
+        base = self.sc.problem.cost.goal
+        uploaded = waypoint_goal(base, self.model, item, self.origin)
+        goal = waypoint_goal(base, self.model, self._served_item(uploaded), self.origin)
+        with_overrides(self.sc, goal=goal)  # raises ScenarioError if the goal lies inside an obstacle
+        return goal
+
+    def _served_item(self, goal: np.ndarray) -> mavlink.MAVLink_message:
+        d = self._point_dims()
+        enu = np.zeros(3)
+        enu[:d] = goal[:d]
+        return goal_item(enu, float(goal[5 if self.model == "quadrotor" else 2]), self.origin)
+
+    def _on_mission_request_list(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        count = 1 if msg.mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
+        link.send(
+            mavlink.MAVLink_mission_count_message(
+                msg.get_srcSystem(), msg.get_srcComponent(), count, msg.mission_type
+            )
+        )
+
+    def _on_mission_request_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_UNSUPPORTED)
+        if msg.seq != 0:
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_INVALID_SEQUENCE)
+        item = self._served_item(self.goal)
+        item.target_system, item.target_component = msg.get_srcSystem(), msg.get_srcComponent()
+        link.send(item)
+
+    _on_mission_request = _on_mission_request_int  # MAVLink 1 GCSes ask this way; the answer is INT
+
+    def _on_mission_clear_all(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:  # no fence or rally points to clear
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
+        if self.armed():
+            return self._mission_ack(link, msg, mavlink.MAV_MISSION_DENIED)
+        if not np.array_equal(self.goal, self.sc.problem.cost.goal):
+            self.goal = self.sc.problem.cost.goal.copy()
+            self.changed()
+            self.announce("goal cleared: the scenario's")
+        self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
