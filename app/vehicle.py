@@ -107,7 +107,7 @@ class Vehicle:
         self.last_control_at = 0.0
         self.latest_u = np.zeros(self.nu)
         self.next_step_at = 0.0
-        self.failsafe_since = 0.0
+        self.failsafe_since, self.failsafe_kind = 0.0, "failsafe"
 
     # --- the loop -------------------------------------------------------------------------
 
@@ -467,7 +467,9 @@ class Vehicle:
         self._send_state()
 
     def _enter_failsafe(self, now: float, why: str, announce_as: str = "failsafe") -> None:
+        """Stop (ground) or hover then land (quadrotor): for a silent companion, or on command."""
         quad = self.model == "quadrotor"
+        self.failsafe_kind = announce_as
         self.failsafe = "hover" if quad else "stop"
         self.failsafe_since, self.next_step_at = now, now
         self.episode.failsafe_step = len(self.episode.u)
@@ -494,8 +496,9 @@ class Vehicle:
             return  # the step ended the episode (diverged)
         landed = self.model == "quadrotor" and self.failsafe == "land" and self.x[2] < LANDED_Z_M
         if landed or (self.model != "quadrotor" and elapsed >= STOP_S):
-            self.announce("failsafe: landed, disarmed" if landed else "failsafe: stopped, disarmed")
-            self._end_episode("failsafe")
+            kind = self.failsafe_kind
+            self.announce(f"{kind}: landed, disarmed" if landed else f"{kind}: stopped, disarmed")
+            self._end_episode("failsafe" if kind == "failsafe" else "landed on command")
 
     def _end_episode(self, why: str) -> None:
         ep = self.episode

@@ -221,6 +221,52 @@ def test_killing_the_companion_mid_flight_triggers_hover_then_land_within_the_ti
     assert z[record["failsafe_step"]] > 0.5 and z[-1] < 0.15 and record["collision_step"] is None
 
 
+def test_the_quadrotor_takes_off_on_nav_takeoff_and_lands_on_nav_land(tmp_path: Path) -> None:
+    gcs = ground_station()
+    with flight(tmp_path, "quadrotor", gcs, lockstep=False) as (vehicle, _):
+        hb = wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1)
+        assert hb.type == mavlink.MAV_TYPE_QUADROTOR
+        # streams: a rate set, a stream switched off, a message on request, a mode
+        gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 331, 200_000, 0, 0, 0, 0, 0)
+        assert wait_for(gcs, "COMMAND_ACK", lambda m: m.command == 511).result == mavlink.MAV_RESULT_ACCEPTED
+        gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 30, -1, 0, 0, 0, 0, 0)
+        wait_for(gcs, "COMMAND_ACK", lambda m: m.command == 511)
+        assert gcs.recv_match(type="ATTITUDE", blocking=True, timeout=0.5) is None or (
+            gcs.recv_match(type="ATTITUDE", blocking=True, timeout=1.0) is None  # one may have been in flight
+        )
+        gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, 33, 0, 0, 0, 0, 0, 0)
+        pos = wait_for(gcs, "GLOBAL_POSITION_INT")
+        assert abs(pos.lat - 473977420) < 10 and abs(pos.lon - 85455940) < 10  # at PX4's default origin
+        gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 4, 0, 0, 0, 0, 0)
+        assert wait_for(gcs, "COMMAND_ACK", lambda m: m.command == 176).result == mavlink.MAV_RESULT_ACCEPTED
+        assert wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1).custom_mode == 4
+        # take off (= arm: the plan lifts off), climb, then land on command
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0, 0)
+            ack = wait_for(gcs, "COMMAND_ACK", lambda m: m.command == mavlink.MAV_CMD_NAV_TAKEOFF)
+            if ack.result == mavlink.MAV_RESULT_ACCEPTED:
+                break
+            time.sleep(0.5)
+        wait_for(gcs, "LOCAL_POSITION_NED", lambda m: m.z < -0.5)
+        gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0, 0)
+        said, result = [], None
+        for _ in range(300):  # the announcement comes just before the ACK
+            m = gcs.recv_match(type=["STATUSTEXT", "COMMAND_ACK"], blocking=True, timeout=0.1)
+            if m is not None and m.get_type() == "STATUSTEXT":
+                said.append(m.text)
+            elif m is not None and m.command == mavlink.MAV_CMD_NAV_LAND:
+                result = m.result
+                break
+        assert result == mavlink.MAV_RESULT_ACCEPTED and any(
+            t.startswith("landing: land commanded") for t in said
+        )
+        wait_for(gcs, "STATUSTEXT", lambda m: "landed, disarmed" in m.text, timeout=30)
+        assert vehicle.wait(timeout=30) == 0
+    record = json.loads((tmp_path / "episode-000.json").read_text())
+    assert record["end"] == "landed on command" and np.array(record["x"])[-1, 2] < 0.15
+
+
 def test_with_signing_an_unsigned_arm_is_dropped_and_a_signed_one_accepted(tmp_path: Path) -> None:
     key_file = tmp_path / "key"
     key_file.write_text(PASSPHRASE + "\n")
