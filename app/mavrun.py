@@ -100,9 +100,32 @@ def _listening_port(companion: subprocess.Popen[str], log: Path, wait_s: float =
     return line[len(LISTENING) :].strip().rsplit(":", 1)[1]
 
 
+class _Echo:
+    """Follows the processes' logs and repeats their event lines (`tpfc sim: armed`, …) on our
+    stderr, so a user watches the episode happen."""
+
+    def __init__(self, logs: dict[str, Path]) -> None:
+        self.logs, self.offsets = logs, dict.fromkeys(logs, 0)
+
+    def __call__(self) -> None:
+        for name, log in self.logs.items():
+            if not log.exists():
+                continue
+            with log.open("rb") as f:
+                f.seek(self.offsets[name])
+                chunk = f.read()
+            complete = chunk[: chunk.rfind(b"\n") + 1]
+            self.offsets[name] += len(complete)
+            for line in complete.decode(errors="replace").splitlines():
+                if line.startswith(("tpfc sim: ", "tpfc control: ")):
+                    print(line, file=sys.stderr, flush=True)
+
+
 def _watch(procs: dict[str, subprocess.Popen[str]], logs: dict[str, Path], timeout_s: float) -> None:
     deadline, finished_at = time.monotonic() + timeout_s, None
+    echo = _Echo(logs)
     while any([p.poll() is None for p in procs.values()]):  # a list: poll every process each round
+        echo()
         now = time.monotonic()
         for name, proc in procs.items():
             if proc.returncode not in (None, 0):
@@ -115,6 +138,7 @@ def _watch(procs: dict[str, subprocess.Popen[str]], logs: dict[str, Path], timeo
         if now > deadline:
             raise LinkedRunError(f"the episode did not finish within {timeout_s:g} s")
         time.sleep(0.05)
+    echo()
     for name, proc in procs.items():
         if proc.returncode != 0:
             raise LinkedRunError(f"the {name} failed: {_tail(proc, logs[name])}")

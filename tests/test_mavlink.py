@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import random
+import signal
 import subprocess
 import sys
 import time
@@ -265,6 +266,23 @@ def test_the_quadrotor_takes_off_on_nav_takeoff_and_lands_on_nav_land(tmp_path: 
         assert vehicle.wait(timeout=30) == 0
     record = json.loads((tmp_path / "episode-000.json").read_text())
     assert record["end"] == "landed on command" and np.array(record["x"])[-1, 2] < 0.15
+
+
+def test_an_interrupted_vehicle_keeps_the_episode_so_far_and_its_log(tmp_path: Path) -> None:
+    gcs = ground_station()
+    with flight(tmp_path, "car", gcs, ("--speed", "1"), ("--arm",)) as (vehicle, _):
+        wait_for(gcs, "HEARTBEAT", armed, timeout=120)
+        wait_for(gcs, "LOCAL_POSITION_NED", lambda m: m.y > 0.5)  # a second or so into the episode
+        vehicle.send_signal(signal.SIGINT)
+        assert vehicle.wait(timeout=10) == 130
+    record = json.loads((tmp_path / "episode-000.json").read_text())
+    assert record["end"] == "interrupted" and 5 < record["steps"] < 200
+    assert len(record["x"]) == record["steps"] + 1
+    log = mavutil.mavlink_connection(str(tmp_path / "vehicle.tlog"))
+    kinds = set()
+    while (m := log.recv_match()) is not None:
+        kinds.add(m.get_type())
+    assert {"HEARTBEAT", "SET_ACTUATOR_CONTROL_TARGET", "DEBUG_FLOAT_ARRAY", "STATUSTEXT"} <= kinds
 
 
 def test_with_signing_an_unsigned_arm_is_dropped_and_a_signed_one_accepted(tmp_path: Path) -> None:
