@@ -52,6 +52,7 @@ def sys_status(s: Snapshot) -> mavlink.MAVLink_message:
     malformed datagrams, errors_comm both (each saturating at 65535)."""
     sensors = mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_GPS
     health = sensors if s.sensors_ok else 0
+    health |= mavlink.MAV_SYS_STATUS_GEOFENCE  # no fence, so never in breach (MAVProxy reads this bit)
     refused, malformed = min(s.refused, 0xFFFF), min(s.malformed, 0xFFFF)
     total = min(s.refused + s.malformed, 0xFFFF)
     return mavlink.MAVLink_sys_status_message(

@@ -307,6 +307,20 @@ class Vehicle:
             result = mavlink.MAV_RESULT_UNSUPPORTED
         self._ack(link, msg, result)
 
+    def _on_file_transfer_protocol(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        """No MAVLink FTP here: a NAK (UnknownCommand) at once, so a GCS that tries FTP first for
+        the parameters (MAVProxy) falls back to PARAM_REQUEST_LIST without waiting out timeouts."""
+        req = bytes(msg.payload)
+        seq = (int.from_bytes(req[0:2], "little") + 1) & 0xFFFF
+        reply = bytearray(251)
+        reply[0:2], reply[2], reply[3], reply[4], reply[5] = seq.to_bytes(2, "little"), req[2], 129, 1, req[3]
+        reply[12] = 7  # MAV_FTP_ERR_UNKNOWNCOMMAND
+        link.send(
+            mavlink.MAVLink_file_transfer_protocol_message(
+                0, msg.get_srcSystem(), msg.get_srcComponent(), list(reply)
+            )
+        )
+
     def _on_command_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
         self._ack(link, msg, mavlink.MAV_RESULT_UNSUPPORTED)  # this vehicle takes COMMAND_LONG
 
