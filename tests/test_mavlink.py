@@ -238,6 +238,11 @@ def test_the_quadrotor_takes_off_on_nav_takeoff_and_lands_on_nav_land(tmp_path: 
         gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, 33, 0, 0, 0, 0, 0, 0)
         pos = wait_for(gcs, "GLOBAL_POSITION_INT")
         assert abs(pos.lat - 473977420) < 10 and abs(pos.lon - 85455940) < 10  # at PX4's default origin
+        request = [0] * 251
+        request[0], request[3] = 5, 4  # seq 5, OpenFileRO: MAVProxy's way to fetch parameters
+        gcs.mav.file_transfer_protocol_send(0, 1, 1, request)
+        nak = bytes(wait_for(gcs, "FILE_TRANSFER_PROTOCOL").payload)
+        assert nak[0] == 6 and nak[3] == 129 and nak[5] == 4 and nak[12] == 7  # NAK UnknownCommand
         gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 4, 0, 0, 0, 0, 0)
         assert wait_for(gcs, "COMMAND_ACK", lambda m: m.command == 176).result == mavlink.MAV_RESULT_ACCEPTED
         assert wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1).custom_mode == 4
