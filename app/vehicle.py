@@ -517,7 +517,7 @@ class Vehicle:
     def _end_episode(self, why: str) -> None:
         ep = self.episode
         ep.end = why
-        self.armed, self.failsafe, self.pending_us = False, None, None
+        self.armed, self.failsafe, self.pending_us, self.state_due = False, None, None, None
         self.episode, self.episodes_done = None, self.episodes_done + 1
         self.last_sent.clear()  # disarmed telemetry runs on the wall clock again
         self._heartbeat()
