@@ -12,6 +12,8 @@ import trimesh
 
 from app.scenarios import ScenarioError, bundled_dir, bundled_names, load_scenario
 
+# The authors' car-world polygons, transcribed here on their own: the reference the generated
+# meshes are checked against, so not imported from assets/meshes/generate.py, which it checks.
 CAR_WORLD = [
     [(0.5, 1.25), (0.75, 1.25), (0.75, 1), (1, 1), (1, 1.5), (0.5, 1.5)],
     [(2, 0), (2, 3.5), (2.2, 3.5), (2.2, 0)],
