@@ -12,11 +12,11 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from app.method_names import METHODS
+from tpfc.app.method_names import METHODS
 
 if TYPE_CHECKING:
-    from app.runner import Episodes
-    from app.scenarios import Scenario
+    from tpfc.app.experiments.runner import Episodes
+    from tpfc.app.scenarios import Scenario
 
 # Commands import what they use when they run: `tpfc control` must print its port at once.
 
@@ -49,7 +49,7 @@ def _jsonable(obj: object) -> object:
 
 
 def cmd_scenarios(args: argparse.Namespace) -> None:
-    from app.scenarios import bundled_names, load_scenario
+    from tpfc.app.scenarios import bundled_names, load_scenario
 
     for name in bundled_names():
         sc = load_scenario(name)
@@ -57,9 +57,9 @@ def cmd_scenarios(args: argparse.Namespace) -> None:
 
 
 def cmd_plan(args: argparse.Namespace) -> None:
-    from app.methods import make_policy, scenario_guess
-    from app.plots import plot_run
-    from app.scenarios import load_scenario
+    from tpfc.app.methods import make_policy, scenario_guess
+    from tpfc.app.report.plots import plot_run
+    from tpfc.app.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
     guess = scenario_guess(sc)
@@ -94,11 +94,11 @@ def cmd_plan(args: argparse.Namespace) -> None:
 
 
 def cmd_mc(args: argparse.Namespace) -> None:
-    from app.methods import make_policy, scenario_guess
-    from app.model_plant import ModelPlant
-    from app.plots import plot_run
-    from app.runner import run_episodes, summarize
-    from app.scenarios import load_scenario
+    from tpfc.app.experiments.model_plant import ModelPlant
+    from tpfc.app.experiments.runner import run_episodes, summarize
+    from tpfc.app.methods import make_policy, scenario_guess
+    from tpfc.app.report.plots import plot_run
+    from tpfc.app.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
     policy = make_policy(sc, args.method, scenario_guess(sc))
@@ -124,9 +124,9 @@ def cmd_mc(args: argparse.Namespace) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> None:
-    from app.plots import plot_run
-    from app.runner import summarize
-    from app.scenarios import load_scenario
+    from tpfc.app.experiments.runner import summarize
+    from tpfc.app.report.plots import plot_run
+    from tpfc.app.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
     start = time.perf_counter()
@@ -169,10 +169,10 @@ def cmd_run(args: argparse.Namespace) -> None:
 
 
 def _run_in_process(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nominal, dict[str, object]]:
-    from app.methods import make_policy, scenario_guess
-    from app.model_plant import ModelPlant
-    from app.physics_plant import SinglePhysics
-    from app.runner import run_episodes
+    from tpfc.app.experiments.model_plant import ModelPlant
+    from tpfc.app.experiments.physics_plant import SinglePhysics
+    from tpfc.app.experiments.runner import run_episodes
+    from tpfc.app.methods import make_policy, scenario_guess
 
     policy = make_policy(sc, args.method, scenario_guess(sc))
     policy.plan(sc.problem.x0)
@@ -187,8 +187,8 @@ def _run_in_process(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, N
 
 
 def _run_linked(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nominal, float, dict[str, object]]:
-    from app.mavrun import LinkedRunError, run_linked
-    from app.runner import evaluate
+    from tpfc.app.experiments.runner import evaluate
+    from tpfc.app.mavlink.run import LinkedRunError, run_linked
 
     if args.plant != "physics":
         raise ValueError("--link mavlink drives the physics plant; use --link none for the model plant")
@@ -205,16 +205,16 @@ def _run_linked(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nomin
 
 
 def _signing_key(path: Path | None) -> bytes | None:
-    from app.link import read_key
+    from tpfc.app.mavlink.link import read_key
 
     return None if path is None else read_key(path)
 
 
 def cmd_sim(args: argparse.Namespace) -> None:
-    from app.frames import parse_origin
-    from app.link import Link, Tlog, parse_address
-    from app.scenarios import load_scenario
-    from app.vehicle import COMPONENT, SYSTEM, SimOptions, Vehicle
+    from tpfc.app.mavlink.frames import parse_origin
+    from tpfc.app.mavlink.link import Link, Tlog, parse_address
+    from tpfc.app.mavlink.vehicle import COMPONENT, SYSTEM, SimOptions, Vehicle
+    from tpfc.app.scenarios import load_scenario
 
     if args.speed is not None and not args.speed > 0:
         raise ValueError(f"--speed must be positive, got {args.speed}")
@@ -250,15 +250,15 @@ def cmd_sim(args: argparse.Namespace) -> None:
 
 
 def cmd_control(args: argparse.Namespace) -> None:
-    from app.link import COMPANION_ID, Link, Tlog, parse_address
+    from tpfc.app.mavlink.link import COMPANION_ID, Link, Tlog, parse_address
 
     address = parse_address(args.connect)
     tlog = Tlog(args.tlog) if args.tlog else None
     link = Link(address, *COMPANION_ID, _signing_key(args.signing_key), tlog, link_id=2)
     if address.mode == "udpin":
         print(f"listening on {link.bound}", flush=True)  # before the solver imports: `tpfc run` waits
-    from app.companion import Companion, ControlOptions
-    from app.scenarios import load_scenario
+    from tpfc.app.mavlink.companion import Companion, ControlOptions
+    from tpfc.app.scenarios import load_scenario
 
     opts = ControlOptions(method=args.method, arm=args.arm, episodes=args.episodes, out=args.out)
     try:
@@ -269,9 +269,9 @@ def cmd_control(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
-    from app.figures import fingerprint, write_figures
-    from app.scenarios import load_scenario
-    from app.sweep import parse_grid, sweep
+    from tpfc.app.experiments.sweep import parse_grid, sweep
+    from tpfc.app.report.figures import fingerprint, write_figures
+    from tpfc.app.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
@@ -291,7 +291,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
             progress,
         )
     except KeyboardInterrupt:
-        from app.store import Store
+        from tpfc.app.experiments.store import Store
 
         done = Store(args.store).count()
         print(
@@ -318,8 +318,8 @@ def cmd_sweep(args: argparse.Namespace) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> None:
-    from app.bench import bench
-    from app.scenarios import load_scenario
+    from tpfc.app.experiments.bench import bench
+    from tpfc.app.scenarios import load_scenario
 
     result = bench(load_scenario(args.scenario), args.methods.split(","), args.runs, args.eps, args.seed)
     _write_json(args.json, result)

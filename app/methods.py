@@ -7,15 +7,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.method_names import METHODS
-from app.scenarios import Scenario
-from controllers.guess import initial_guess
-from controllers.ilqg import ILQGPolicy
-from controllers.nmpc import NMPC
-from controllers.planner import Planner, PlanningError
-from controllers.policy import Policy
-from controllers.tlqr import TLQR
-from controllers.tpfc import TPFC
+from tpfc.app.method_names import METHODS
+from tpfc.app.scenarios import Scenario
+from tpfc.controllers.guess import initial_guess
+from tpfc.controllers.ilqg import ILQGPolicy
+from tpfc.controllers.nmpc import NMPC
+from tpfc.controllers.planner import Planner, PlanningError
+from tpfc.controllers.policy import Policy
+from tpfc.controllers.tlqr import TLQR
+from tpfc.controllers.tpfc import TPFC
 
 
 @dataclass(frozen=True)

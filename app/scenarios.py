@@ -16,10 +16,10 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from controllers.costs import Barrier, Cost, StateLimit
-from controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
-from controllers.models import BUILDERS, QUADROTOR_DEFAULTS, build_model
-from controllers.problem import Problem
+from tpfc.controllers.costs import Barrier, Cost, StateLimit
+from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
+from tpfc.controllers.models import BUILDERS, QUADROTOR_DEFAULTS, build_model
+from tpfc.controllers.problem import Problem
 
 Vector = list[float]
 Weight = list[float] | list[list[float]]  # a diagonal, or a full matrix
@@ -253,7 +253,7 @@ class Scenario:
 
 
 def bundled_dir() -> Path:
-    return Path(str(resources.files("assets") / "scenarios"))
+    return Path(str(resources.files("tpfc.assets") / "scenarios"))
 
 
 def bundled_names() -> list[str]:

@@ -18,17 +18,17 @@ import tempfile
 import time
 from pathlib import Path
 
-from app.methods import make_policy, scenario_guess
-from app.physics_plant import SinglePhysics
-from app.runner import run_episodes
-from app.scenarios import load_scenario
+from tpfc.app.experiments.physics_plant import SinglePhysics
+from tpfc.app.experiments.runner import run_episodes
+from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.scenarios import load_scenario
 
 
 def linked(name: str, eps: float, out: Path) -> dict[str, float]:
     cmd = [
         sys.executable,
         "-m",
-        "app.cli",
+        "tpfc.app.cli",
         "run",
         name,
         "--eps",

@@ -10,10 +10,10 @@ from __future__ import annotations
 import argparse
 import time
 
-from app.methods import make_policy, scenario_guess
-from app.physics_plant import physics_specs
-from app.scenarios import load_scenario
-from physics.plant import PhysicsPlant
+from tpfc.app.experiments.physics_plant import physics_specs
+from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.scenarios import load_scenario
+from tpfc.physics.plant import PhysicsPlant
 
 
 def main() -> None:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from controllers.ellipsoids import ConvexBody, Ellipsoid
-from controllers.models import Model
+from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid
+from tpfc.controllers.models import Model
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from controllers.problem import Problem
+from tpfc.controllers.problem import Problem
 
 Variant = Literal["paper", "active-set"]
 VARIANTS: tuple[Variant, ...] = ("paper", "active-set")

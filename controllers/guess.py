@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.problem import Problem
+from tpfc.controllers.problem import Problem
 
 RRT_STEPS_PER_EDGE = 5
 RRT_GOAL_BIAS = 0.15

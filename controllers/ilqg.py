@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.gains import GainComputer, Gains
-from controllers.planner import Plan
-from controllers.problem import Problem
-from controllers.tlqr import lqr_gains
-from controllers.tpfc import TPFC
+from tpfc.controllers.gains import GainComputer, Gains
+from tpfc.controllers.planner import Plan
+from tpfc.controllers.problem import Problem
+from tpfc.controllers.tlqr import lqr_gains
+from tpfc.controllers.tpfc import TPFC
 
 LAMBDA_FACTOR, LAMBDA_MIN, LAMBDA_MAX = 1.6, 1e-6, 1e10
 ALPHAS = 10.0 ** np.linspace(0, -3, 11)

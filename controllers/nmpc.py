@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 
-from controllers.planner import Plan, Planner, PlanningError
-from controllers.problem import Problem
+from tpfc.controllers.planner import Plan, Planner, PlanningError
+from tpfc.controllers.problem import Problem
 
 
 class NMPC:

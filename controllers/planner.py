@@ -15,7 +15,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from controllers.problem import Problem
+from tpfc.controllers.problem import Problem
 
 ACCEPTED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 IPOPT_DEFAULTS: dict[str, object] = {"tol": 1e-8, "max_iter": 3000, "print_level": 0, "sb": "yes"}

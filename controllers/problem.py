@@ -8,8 +8,8 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from controllers.costs import Cost
-from controllers.models import Model
+from tpfc.controllers.costs import Cost
+from tpfc.controllers.models import Model
 
 
 @dataclass(frozen=True)

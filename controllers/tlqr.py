@@ -13,10 +13,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from controllers.gains import Gains
-from controllers.planner import Plan, Planner
-from controllers.problem import Problem
-from controllers.tpfc import TPFC
+from tpfc.controllers.gains import Gains
+from tpfc.controllers.planner import Plan, Planner
+from tpfc.controllers.problem import Problem
+from tpfc.controllers.tpfc import TPFC
 
 
 def lqr_gains(

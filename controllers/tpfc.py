@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-from controllers.gains import GainComputer, Gains, Variant
-from controllers.planner import Plan, Planner, PlanningError
-from controllers.problem import Problem
+from tpfc.controllers.gains import GainComputer, Gains, Variant
+from tpfc.controllers.planner import Plan, Planner, PlanningError
+from tpfc.controllers.problem import Problem
 
 
 class TPFC:

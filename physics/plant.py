@@ -15,8 +15,8 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
-from physics.spec import VehicleSpec, WorldSpec
-from physics.vehicles import GroundVehicle, Quadrotor
+from tpfc.physics.spec import VehicleSpec, WorldSpec
+from tpfc.physics.vehicles import GroundVehicle, Quadrotor
 
 
 class PhysicsPlant:

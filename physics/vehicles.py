@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
-from physics.spec import VehicleSpec
+from tpfc.physics.spec import VehicleSpec
 
 WHEEL_RADIUS = 0.05  # matches assets/urdf/generate.py
 TRACK = 0.24

@@ -6,9 +6,9 @@ import functools
 
 import pytest
 
-from app.methods import make_policy, scenario_guess
-from app.scenarios import Scenario, load_scenario
-from controllers.tpfc import TPFC
+from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.scenarios import Scenario, load_scenario
+from tpfc.controllers.tpfc import TPFC
 
 
 @functools.cache

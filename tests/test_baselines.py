@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.model_plant import ModelPlant
-from app.runner import run_episodes
-from controllers.gains import GainComputer
-from controllers.ilqg import ILQG, box_qp
-from controllers.nmpc import NMPC
-from controllers.planner import Planner
-from controllers.tlqr import TLQR
 from tests.conftest import planned, scenario
 from tests.test_gains import linear_quadratic_problem
+from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.experiments.runner import run_episodes
+from tpfc.controllers.gains import GainComputer
+from tpfc.controllers.ilqg import ILQG, box_qp
+from tpfc.controllers.nmpc import NMPC
+from tpfc.controllers.planner import Planner
+from tpfc.controllers.tlqr import TLQR
 
 
 def test_ilqg_reaches_the_lq_optimum_and_its_gain_is_lqrs() -> None:

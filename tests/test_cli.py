@@ -13,7 +13,7 @@ import pytest
 
 def tpfc(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, timeout=600
+        [sys.executable, "-m", "tpfc.app.cli", *args], capture_output=True, text=True, timeout=600
     )
 
 

@@ -7,8 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-from app.scenarios import bundled_dir
-from controllers.ellipsoids import ConvexBody, hull_points, mesh_ellipsoid, mvee
+from tpfc.app.scenarios import bundled_dir
+from tpfc.controllers.ellipsoids import ConvexBody, hull_points, mesh_ellipsoid, mvee
 
 MESHES = sorted((bundled_dir().parent / "meshes").glob("*.stl"))
 

@@ -6,13 +6,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from controllers.costs import Cost
-from controllers.gains import GainComputer
-from controllers.models import make_model
-from controllers.planner import Planner
-from controllers.problem import Problem
-from controllers.tpfc import TPFC
 from tests.conftest import planned, scenario
+from tpfc.controllers.costs import Cost
+from tpfc.controllers.gains import GainComputer
+from tpfc.controllers.models import make_model
+from tpfc.controllers.planner import Planner
+from tpfc.controllers.problem import Problem
+from tpfc.controllers.tpfc import TPFC
 
 FD_STEP = 1e-4
 TIGHT = {"tol": 1e-11, "acceptable_tol": 1e-9}

@@ -18,13 +18,13 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from app.link import read_key
+from tpfc.app.mavlink.link import read_key
 
 PASSPHRASE = "tpfc test key"
 
 
 def cli(*args: str, **kw: object) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "app.cli", *args], text=True, **kw)  # type: ignore[call-overload]
+    return subprocess.Popen([sys.executable, "-m", "tpfc.app.cli", *args], text=True, **kw)  # type: ignore[call-overload]
 
 
 def ground_station(key: bytes | None = None) -> mavutil.mavudp:
@@ -376,8 +376,8 @@ def test_a_burst_of_random_and_mutated_packets_leaves_the_vehicle_answering_and_
 
 def test_the_companion_imports_nothing_of_physics() -> None:
     code = (
-        "import sys, app.companion, app.cli; "
-        "bad = [m for m in sys.modules if m == 'pybullet' or m.split('.')[0] == 'physics']; "
+        "import sys, tpfc.app.mavlink.companion, tpfc.app.cli; "
+        "bad = [m for m in sys.modules if m == 'pybullet' or m.startswith('tpfc.physics')]; "
         "assert not bad, bad"
     )
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120).returncode == 0

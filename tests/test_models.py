@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.models import QUADROTOR_DEFAULTS, build_model, car, quadrotor, trailers
+from tpfc.controllers.models import QUADROTOR_DEFAULTS, build_model, car, quadrotor, trailers
 
 RNG = np.random.default_rng(11)
 

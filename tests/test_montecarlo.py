@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.model_plant import ModelPlant, episode_noise
-from app.runner import run_episodes, summarize
-from controllers.tpfc import TPFC
 from tests.conftest import planned
+from tpfc.app.experiments.model_plant import ModelPlant, episode_noise
+from tpfc.app.experiments.runner import run_episodes, summarize
+from tpfc.controllers.tpfc import TPFC
 
 
 def fresh(name: str, method: str = "tpfc", threshold: float | None = None) -> TPFC:

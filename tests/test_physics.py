@@ -8,12 +8,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from app.physics_plant import SinglePhysics, physics_specs, urdf_path
-from app.runner import run_episodes
-from controllers.models import QUADROTOR_DEFAULTS
-from physics.plant import PhysicsPlant
-from physics.spec import WorldSpec
 from tests.conftest import planned, scenario
+from tpfc.app.experiments.physics_plant import SinglePhysics, physics_specs, urdf_path
+from tpfc.app.experiments.runner import run_episodes
+from tpfc.controllers.models import QUADROTOR_DEFAULTS
+from tpfc.physics.plant import PhysicsPlant
+from tpfc.physics.spec import WorldSpec
 
 
 def joint_origin(root: ET.Element, name: str) -> np.ndarray:

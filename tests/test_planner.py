@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.scenarios import bundled_names
-from controllers.guess import initial_guess
-from controllers.planner import ACCEPTED, Planner, PlanningError
 from tests.conftest import planned, scenario
+from tpfc.app.scenarios import bundled_names
+from tpfc.controllers.guess import initial_guess
+from tpfc.controllers.planner import ACCEPTED, Planner, PlanningError
 
 
 @pytest.mark.parametrize("name", bundled_names())

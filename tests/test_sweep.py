@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.store import Store
-from app.sweep import parse_grid, plan_units, sweep
+from tpfc.app.experiments.store import Store
+from tpfc.app.experiments.sweep import parse_grid, plan_units, sweep
 
 SWEEP = ["quadrotor", "--methods", "tpfc,nmpc", "--eps", "0:0.05:0.05", "--runs", "6", "--workers", "2"]
 TOTAL = 2 * 2 * 6
@@ -32,7 +32,7 @@ def stored(path: Path) -> int:
 
 def start_sweep(path: Path) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "sweep", *SWEEP, "--store", str(path)],
+        [sys.executable, "-m", "tpfc.app.cli", "sweep", *SWEEP, "--store", str(path)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -58,7 +58,7 @@ def test_a_sweep_killed_halfway_resumes_and_stores_every_episode_once(
     partial = stored(path)
     assert before <= partial < TOTAL
     again = subprocess.run(
-        [sys.executable, "-m", "app.cli", "sweep", *SWEEP, "--store", str(path)],
+        [sys.executable, "-m", "tpfc.app.cli", "sweep", *SWEEP, "--store", str(path)],
         capture_output=True,
         text=True,
         timeout=600,
@@ -95,7 +95,7 @@ def test_a_dask_cluster_gives_the_same_episodes_as_local_workers(tmp_path: Path)
 
 def test_the_store_refuses_nothing_twice(tmp_path: Path) -> None:
     store = Store(tmp_path / "x.sqlite")
-    from app.store import EpisodeRow, pack
+    from tpfc.app.experiments.store import EpisodeRow, pack
 
     row = EpisodeRow("s", "m", 0.1, 0, 3, 1.0, False, True, False, 0, pack(np.zeros(2)), pack(np.zeros(1)))
     assert store.add([row]) == 1 and store.add([row]) == 0 and store.count() == 1
@@ -109,8 +109,8 @@ def test_noise_grids_parse_inclusively_and_bad_ones_are_clear() -> None:
 
 
 def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None:
-    from app.figures import fingerprint, write_figures
-    from app.scenarios import load_scenario
+    from tpfc.app.report.figures import fingerprint, write_figures
+    from tpfc.app.scenarios import load_scenario
 
     store = sweep(
         "quadrotor", ["tpfc", "nmpc"], [0.0, 0.05, 0.1], 3, tmp_path / "f.sqlite", workers=2, progress=False
@@ -125,7 +125,7 @@ def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None
 
 
 def test_a_store_refuses_episodes_of_an_edited_scenario(tmp_path: Path) -> None:
-    from app.scenarios import bundled_dir
+    from tpfc.app.scenarios import bundled_dir
 
     edited = tmp_path / "quad.toml"
     text = (

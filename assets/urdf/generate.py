@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from controllers.models import QUADROTOR_DEFAULTS
+from tpfc.controllers.models import QUADROTOR_DEFAULTS
 
 HERE = Path(__file__).parent
 WHEEL_R, WHEEL_W, TRACK = 0.05, 0.04, 0.24

@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from controllers.ellipsoids import Ellipsoid, hull_points
-from controllers.problem import Problem
+from tpfc.controllers.ellipsoids import Ellipsoid, hull_points
+from tpfc.controllers.problem import Problem
 
 
 def ellipse_outline(ell: Ellipsoid, axes: tuple[int, int] = (0, 1), samples: int = 200) -> np.ndarray:

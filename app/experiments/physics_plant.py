@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from app.scenarios import Scenario, ScenarioError
-from physics.plant import PhysicsPlant
-from physics.spec import VehicleSpec, WorldSpec
+from tpfc.app.scenarios import Scenario, ScenarioError
+from tpfc.physics.plant import PhysicsPlant
+from tpfc.physics.spec import VehicleSpec, WorldSpec
 
 
 def urdf_path(model: str) -> Path:
-    return Path(str(resources.files("assets") / "urdf" / f"{model}.urdf"))
+    return Path(str(resources.files("tpfc.assets") / "urdf" / f"{model}.urdf"))
 
 
 def physics_specs(sc: Scenario, friction: float | None = None) -> tuple[VehicleSpec, WorldSpec]:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.scenarios import Scenario
+from tpfc.app.scenarios import Scenario
 
 
 @dataclass

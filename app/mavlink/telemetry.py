@@ -16,7 +16,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 from scipy.spatial.transform import Rotation
 
-from app.frames import Origin, Pose, yaw_enu_to_ned
+from tpfc.app.mavlink.frames import Origin, Pose, yaw_enu_to_ned
 
 STATE_ARRAY = "tpfc_x"
 MAX_GOAL_M = 10_000.0  # a goal further from the origin is a mistake, not a mission

@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from app.methods import make_policy, scenario_guess
-from app.model_plant import ModelPlant
-from app.runner import run_episodes
-from app.scenarios import Scenario
+from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.experiments.runner import run_episodes
+from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.scenarios import Scenario
 
 
 def bench(sc: Scenario, methods: list[str], runs: int, eps: float, seed: int) -> dict[str, object]:

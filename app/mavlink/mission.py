@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from app.frames import Origin
-from app.link import Link
-from app.scenarios import Scenario, with_overrides
-from app.telemetry import goal_item, waypoint_goal
+from tpfc.app.mavlink.frames import Origin
+from tpfc.app.mavlink.link import Link
+from tpfc.app.mavlink.telemetry import goal_item, waypoint_goal
+from tpfc.app.scenarios import Scenario, with_overrides
 
 MAX_MISSION_ITEMS = 64  # the goal is one waypoint; longer uploads are refused, not stored
 UPLOAD_TIMEOUT_S = 5.0  # an upload silent this long is abandoned

@@ -21,14 +21,14 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from app.failsafe import HOVER_S, LANDED_Z_M, STOP_S, hover_land_control, stop_control
-from app.frames import Origin, model_pose
-from app.link import VEHICLE_ID, Link, statustexts
-from app.mission import MISSION_MESSAGES, MissionServer
-from app.params import ParamError, Params
-from app.physics_plant import SinglePhysics
-from app.scenarios import Scenario, with_overrides
-from app.telemetry import TELEMETRY, Snapshot, state_array
+from tpfc.app.experiments.physics_plant import SinglePhysics
+from tpfc.app.mavlink.failsafe import HOVER_S, LANDED_Z_M, STOP_S, hover_land_control, stop_control
+from tpfc.app.mavlink.frames import Origin, model_pose
+from tpfc.app.mavlink.link import VEHICLE_ID, Link, statustexts
+from tpfc.app.mavlink.mission import MISSION_MESSAGES, MissionServer
+from tpfc.app.mavlink.params import ParamError, Params
+from tpfc.app.mavlink.telemetry import TELEMETRY, Snapshot, state_array
+from tpfc.app.scenarios import Scenario, with_overrides
 
 SYSTEM, COMPONENT = VEHICLE_ID
 COMPANION_SILENCE_S = 3.0  # no companion heartbeat this long → arming refused

@@ -23,14 +23,14 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from app.frames import Origin
-from app.link import COMPANION_ID, VEHICLE_ID, Link, statustexts
-from app.methods import make_policy, scenario_guess
-from app.scenarios import Scenario, with_overrides
-from app.telemetry import STATE_ARRAY, waypoint_goal
-from controllers.guess import GuessError
-from controllers.planner import PlanningError
-from controllers.policy import Policy
+from tpfc.app.mavlink.frames import Origin
+from tpfc.app.mavlink.link import COMPANION_ID, VEHICLE_ID, Link, statustexts
+from tpfc.app.mavlink.telemetry import STATE_ARRAY, waypoint_goal
+from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.scenarios import Scenario, with_overrides
+from tpfc.controllers.guess import GuessError
+from tpfc.controllers.planner import PlanningError
+from tpfc.controllers.policy import Policy
 
 VEHICLE, ME = VEHICLE_ID, COMPANION_ID
 RETRY_S = 0.5

@@ -31,7 +31,7 @@ class LinkedRun:
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "app.cli", *args]
+    return [sys.executable, "-m", "tpfc.app.cli", *args]
 
 
 def _tail(proc: subprocess.Popen[str], log: Path) -> str:

@@ -17,8 +17,8 @@ from typing import Protocol
 import numpy as np
 from tqdm import tqdm
 
-from controllers.policy import Policy
-from controllers.problem import Problem
+from tpfc.controllers.policy import Policy
+from tpfc.controllers.problem import Problem
 
 
 class BatchPlant(Protocol):

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.problem import Problem
+from tpfc.controllers.problem import Problem
 
 
 def episode_noise(seed: int, episode: int, steps: int, dim: int) -> np.ndarray:

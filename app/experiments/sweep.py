@@ -21,12 +21,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from app.methods import METHODS, make_policy, scenario_guess
-from app.model_plant import ModelPlant
-from app.runner import run_episodes
-from app.scenarios import load_scenario
-from app.store import EpisodeRow, NominalRow, Store, pack
-from controllers.policy import Policy
+from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.experiments.runner import run_episodes
+from tpfc.app.experiments.store import EpisodeRow, NominalRow, Store, pack
+from tpfc.app.methods import METHODS, make_policy, scenario_guess
+from tpfc.app.scenarios import load_scenario
+from tpfc.controllers.policy import Policy
 
 BATCH = 10  # episodes per unit for the vectorised methods
 

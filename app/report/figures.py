@@ -17,9 +17,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from app.plots import plot_run
-from app.scenarios import Scenario
-from app.store import Store
+from tpfc.app.experiments.store import Store
+from tpfc.app.report.plots import plot_run
+from tpfc.app.scenarios import Scenario
 
 
 def _save(fig: plt.Figure, out: Path, stem: str) -> list[Path]:

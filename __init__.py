@@ -1,0 +1,1 @@
+"""T-PFC Sim: the `tpfc` package (this folder installs as `tpfc`; see pyproject.toml)."""
