@@ -1,1 +1,43 @@
-"""T-PFC Sim: the `tpfc` package (this folder installs as `tpfc`; see pyproject.toml)."""
+"""T-PFC Sim: trajectory-optimised perturbation feedback control (Parunandi & Chakravorty).
+
+This folder installs as the `tpfc` package (pyproject.toml maps it); `tpfc.app`,
+`tpfc.controllers`, `tpfc.physics` and `tpfc.assets` are its sub-packages. The names below are
+the notebook API of `tpfc.app.api` (see the README). They load on first use, so that
+`tpfc control`, which imports this package first, prints its port before any solver loads.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from tpfc.app.api import MonteCarlo, Nominal, monte_carlo, plan, run_episode, run_physics
+    from tpfc.app.scenarios import Scenario, load_scenario
+
+_API = {
+    "MonteCarlo": "tpfc.app.api",
+    "Nominal": "tpfc.app.api",
+    "monte_carlo": "tpfc.app.api",
+    "plan": "tpfc.app.api",
+    "run_episode": "tpfc.app.api",
+    "run_physics": "tpfc.app.api",
+    "Scenario": "tpfc.app.scenarios",
+    "load_scenario": "tpfc.app.scenarios",
+}
+__all__ = [
+    "MonteCarlo",
+    "Nominal",
+    "Scenario",
+    "load_scenario",
+    "monte_carlo",
+    "plan",
+    "run_episode",
+    "run_physics",
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _API:
+        raise AttributeError(f"module 'tpfc' has no attribute {name!r}")
+    return getattr(importlib.import_module(_API[name]), name)

@@ -3,49 +3,24 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from tpfc.app.jsonio import write_json
 from tpfc.app.method_names import METHODS
-
-if TYPE_CHECKING:
-    from tpfc.app.experiments.runner import Episodes
-    from tpfc.app.scenarios import Scenario
 
 # Commands import what they use when they run: `tpfc control` must print its port at once.
 
 GCS_DEFAULT = "udpout:127.0.0.1:14550"  # PX4 SITL's ground-station port
 
 
-class Nominal(NamedTuple):
-    """The plan a run followed (from the policy here, or from the companion's record)."""
-
-    x: np.ndarray
-    u: np.ndarray
-    cost: float
-
-
 def _write_json(path: Path | None, payload: dict[str, object]) -> None:
-    if path is None:
-        return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=1, default=_jsonable))
-    tmp.replace(path)  # atomic: an interrupted run never leaves half a file
-
-
-def _jsonable(obj: object) -> object:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot write {type(obj).__name__} to JSON")
+    if path is not None:
+        write_json(path, payload, indent=1)
 
 
 def cmd_scenarios(args: argparse.Namespace) -> None:
@@ -57,18 +32,15 @@ def cmd_scenarios(args: argparse.Namespace) -> None:
 
 
 def cmd_plan(args: argparse.Namespace) -> None:
-    from tpfc.app.methods import make_policy, scenario_guess
+    from tpfc.app.api import plan as plan_nominal
     from tpfc.app.report.plots import plot_run
     from tpfc.app.scenarios import load_scenario
 
-    sc = load_scenario(args.scenario)
-    guess = scenario_guess(sc)
-    policy = make_policy(sc, "tpfc", guess)
-    policy.plan(sc.problem.x0)
-    plan, gains = policy.nominal, policy.gains
+    nominal = plan_nominal(load_scenario(args.scenario))
+    sc, plan, gains, guess = nominal.scenario, nominal.plan, nominal.gains, nominal.guess
     print(
         f"{sc.name}: {plan.status}, cost {plan.cost:.6g}, {plan.iterations} iterations, "
-        f"solve {plan.solve_time_s:.3f} s, gains {policy.gain_time_s * 1e3:.1f} ms, "
+        f"solve {plan.solve_time_s:.3f} s, gains {nominal.gain_time_s * 1e3:.1f} ms, "
         f"guess {guess.time_s:.2f} s"
     )
     _write_json(
@@ -79,7 +51,7 @@ def cmd_plan(args: argparse.Namespace) -> None:
             "cost": plan.cost,
             "solve_time_s": plan.solve_time_s,
             "iterations": plan.iterations,
-            "gain_time_s": policy.gain_time_s,
+            "gain_time_s": nominal.gain_time_s,
             "guess_time_s": guess.time_s,
             "state_names": list(sc.problem.model.state_names),
             "control_names": list(sc.problem.model.control_names),
@@ -94,114 +66,68 @@ def cmd_plan(args: argparse.Namespace) -> None:
 
 
 def cmd_mc(args: argparse.Namespace) -> None:
-    from tpfc.app.experiments.model_plant import ModelPlant
-    from tpfc.app.experiments.runner import run_episodes, summarize
-    from tpfc.app.methods import make_policy, scenario_guess
+    from tpfc.app.api import monte_carlo
     from tpfc.app.report.plots import plot_run
     from tpfc.app.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
-    policy = make_policy(sc, args.method, scenario_guess(sc))
-    start = time.perf_counter()
-    policy.plan(sc.problem.x0)
-    plant = ModelPlant(sc.problem, args.eps, args.seed)
-    batch = run_episodes(sc.problem, policy, plant, range(args.runs), progress=sys.stderr.isatty())
-    summary = {"scenario": sc.name, "seed": args.seed, "nominal_cost": policy.nominal.cost}
-    summary |= summarize(args.method, args.eps, batch, time.perf_counter() - start)
+    mc = monte_carlo(sc, args.method, args.eps, args.runs, args.seed, progress=sys.stderr.isatty())
+    summary, nom = mc.summary, mc.nominal
     print(
         f"{sc.name} {args.method} eps={args.eps} runs={args.runs} seed={args.seed}: "
         f"cost mean {summary['cost_mean']:.6g} median {summary['cost_median']:.6g} "
-        f"std {summary['cost_std']:.4g} (nominal {policy.nominal.cost:.6g}); "
+        f"std {summary['cost_std']:.4g} (nominal {nom.cost:.6g}); "
         f"collision rate {summary['collision_rate']:.3f}, goal rate {summary['goal_rate']:.3f}, "
         f"replans/episode {summary['replans_mean']:.2f}, diverged {summary['diverged_rate']:.3f}, "
         f"{summary['wall_time_s']:.2f} s"
     )
     _write_json(args.json, summary)
     if args.plot:
-        nom = policy.nominal
         title = f"{sc.name}: {args.method}, ε = {args.eps}"
-        plot_run(sc.problem, sc.summary_meshes(), nom.x, nom.u, args.plot, batch.x, batch.u, title)
+        plot_run(
+            sc.problem, sc.summary_meshes(), nom.x, nom.u, args.plot, mc.episodes.x, mc.episodes.u, title
+        )
 
 
 def cmd_run(args: argparse.Namespace) -> None:
-    from tpfc.app.experiments.runner import summarize
     from tpfc.app.report.plots import plot_run
     from tpfc.app.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
-    start = time.perf_counter()
     if args.link == "mavlink":
-        batch, nominal, wall, extra = _run_linked(sc, args)
+        from tpfc.app.mavlink.run import run_linked_episode
+
+        if args.plant != "physics":
+            raise ValueError("--link mavlink drives the physics plant; use --link none for the model plant")
+        run = run_linked_episode(
+            sc, args.method, args.eps, args.seed, args.out, args.gcs, not args.realtime, args.signing_key
+        )
     else:
-        batch, nominal, extra = _run_in_process(sc, args)
-        wall = time.perf_counter() - start
-    summary = {"scenario": sc.name, "seed": args.seed, "nominal_cost": nominal.cost}
-    summary |= summarize(args.method, args.eps, batch, wall)
-    summary |= {
-        "plant": args.plant,
-        "link": args.link,
-        "reached_goal": bool(batch.reached[0]),
-        "collisions": int(batch.collided[0]),
-        "replans": int(batch.replans[0]),
-        "final_state": batch.x[0, -1],
-        "goal_distance_m": float(sc.problem.goal_distance(batch.x[0, -1])),
-    } | extra
+        from tpfc.app.api import run_episode
+
+        run = run_episode(sc, args.method, args.plant, args.eps, args.seed, progress=sys.stderr.isatty())
+    summary = run.summary()
     print(
         f"{sc.name} {args.method} on {args.plant} (link {args.link}), eps={args.eps} seed={args.seed}: "
         f"cost {summary['cost_mean']:.6g} "
-        f"(nominal {nominal.cost:.6g}); reached goal {summary['reached_goal']} "
+        f"(nominal {run.nominal.cost:.6g}); reached goal {summary['reached_goal']} "
         f"({summary['goal_distance_m']:.3f} m off), collision {bool(summary['collisions'])}, "
         f"replans {summary['replans']}, {summary['wall_time_s']:.2f} s"
     )
-    if "latency_median_s" in extra and extra["latency_median_s"] is not None:
+    link = run.link_stats
+    if link is not None and link.latency_median_s is not None and link.latency_p99_s is not None:
         print(
-            f"link: state → control latency median {extra['latency_median_s'] * 1e3:.2f} ms, "
-            f"p99 {extra['latency_p99_s'] * 1e3:.2f} ms; dropped {extra['dropped']}; "
-            f"log {args.out / 'vehicle.tlog'}"
+            f"link: state → control latency median {link.latency_median_s * 1e3:.2f} ms, "
+            f"p99 {link.latency_p99_s * 1e3:.2f} ms; dropped {link.dropped}; log {args.out / 'vehicle.tlog'}"
         )
     _write_json(args.json, summary)
     args.out.mkdir(parents=True, exist_ok=True)
     title = f"{sc.name}: {args.method} on {args.plant} ({args.link}), ε = {args.eps}"
+    ep = run.episode
     plot_run(
-        sc.problem, sc.summary_meshes(), nominal.x, nominal.u, args.out / "run.png", batch.x, batch.u, title
+        sc.problem, sc.summary_meshes(), run.nominal.x, run.nominal.u, args.out / "run.png", ep.x, ep.u, title
     )
-    _write_json(args.out / "run.json", summary | {"x": batch.x[0], "u": batch.u[0]})
-
-
-def _run_in_process(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nominal, dict[str, object]]:
-    from tpfc.app.experiments.model_plant import ModelPlant
-    from tpfc.app.experiments.physics_plant import SinglePhysics
-    from tpfc.app.experiments.runner import run_episodes
-    from tpfc.app.methods import make_policy, scenario_guess
-
-    policy = make_policy(sc, args.method, scenario_guess(sc))
-    policy.plan(sc.problem.x0)
-    plant = (
-        SinglePhysics(sc, args.eps, args.seed)
-        if args.plant == "physics"
-        else ModelPlant(sc.problem, args.eps, args.seed)
-    )
-    batch = run_episodes(sc.problem, policy, plant, [0], progress=sys.stderr.isatty())
-    nom = policy.nominal
-    return batch, Nominal(nom.x, nom.u, nom.cost), {}
-
-
-def _run_linked(sc: Scenario, args: argparse.Namespace) -> tuple[Episodes, Nominal, float, dict[str, object]]:
-    from tpfc.app.experiments.runner import evaluate
-    from tpfc.app.mavlink.run import LinkedRunError, run_linked
-
-    if args.plant != "physics":
-        raise ValueError("--link mavlink drives the physics plant; use --link none for the model plant")
-    run = run_linked(args.scenario, args.method, args.eps, args.seed, args.out, args.gcs, not args.realtime,
-                     args.signing_key)  # fmt: skip
-    v, c = run.vehicle, run.companion
-    if v["end"] != "completed":
-        raise LinkedRunError(f"the episode ended early ({v['end']}) at step {v['steps']}; see {args.out}")
-    X, U = np.array(v["x"])[None], np.array(v["u"])[None]
-    batch = evaluate(sc.problem, X, U, [v["collision_step"] is not None], [c["replans"]], [0], c["online_s"])
-    nominal = Nominal(np.array(c["nominal_x"]), np.array(c["nominal_u"]), float(c["nominal_cost"]))
-    extra = {k: v[k] for k in ("latency_median_s", "latency_p99_s", "dropped", "lockstep")}
-    return batch, nominal, run.wall_time_s, extra
+    _write_json(args.out / "run.json", summary | {"x": ep.x[0], "u": ep.u[0]})
 
 
 def _signing_key(path: Path | None) -> bytes | None:

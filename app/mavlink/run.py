@@ -14,6 +14,11 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from tpfc.app.episode_run import EpisodeRun
+    from tpfc.app.scenarios import Scenario
 
 LISTENING = "listening on "
 GRACE_S = 15.0  # the second process may take this long to finish after the first
@@ -25,8 +30,8 @@ class LinkedRunError(RuntimeError):
 
 @dataclass(frozen=True)
 class LinkedRun:
-    vehicle: dict[str, object]
-    companion: dict[str, object]
+    vehicle: dict[str, Any]  # the vehicle's episode record (JSON)
+    companion: dict[str, Any]  # the companion's
     wall_time_s: float
 
 
@@ -87,6 +92,34 @@ def run_linked(
     vehicle_record = json.loads((out / "episode-000.json").read_text())
     companion_record = json.loads((out / "companion-000.json").read_text())
     return LinkedRun(vehicle_record, companion_record, time.monotonic() - start)
+
+
+def run_linked_episode(
+    sc: Scenario,
+    method: str,
+    eps: float,
+    seed: int,
+    out: Path,
+    gcs: str,
+    lockstep: bool = True,
+    key: Path | None = None,
+) -> EpisodeRun:
+    """`tpfc run` over MAVLink: the episode of `run_linked`, scored as the runner scores its own."""
+    import numpy as np
+
+    from tpfc.app.episode_run import EpisodeRun, LinkStats, NominalPath
+    from tpfc.app.experiments.runner import evaluate
+
+    run = run_linked(str(sc.path), method, eps, seed, out, gcs, lockstep, key)
+    v, c = run.vehicle, run.companion
+    if v["end"] != "completed":
+        raise LinkedRunError(f"the episode ended early ({v['end']}) at step {v['steps']}; see {out}")
+    X, U = np.array(v["x"])[None], np.array(v["u"])[None]
+    collided = np.array([v["collision_step"] is not None])
+    batch = evaluate(sc.problem, X, U, collided, np.array([c["replans"]]), [0], float(c["online_s"]))
+    nominal = NominalPath(np.array(c["nominal_x"]), np.array(c["nominal_u"]), float(c["nominal_cost"]))
+    stats = LinkStats(v["latency_median_s"], v["latency_p99_s"], v["dropped"], v["lockstep"])
+    return EpisodeRun(sc, method, "physics", "mavlink", eps, seed, batch, nominal, run.wall_time_s, stats)
 
 
 def _listening_port(companion: subprocess.Popen[str], log: Path, wait_s: float = 60.0) -> str:

@@ -1,0 +1,105 @@
+"""The notebook API, re-exported as `tpfc.*`: the same code paths as `tpfc plan`, `mc` and `run`.
+
+import tpfc
+sc = tpfc.load_scenario("car")                      # a bundled name or a TOML path
+nominal = tpfc.plan(sc)                             # Ipopt nominal and the decoupled gains
+mc = tpfc.monte_carlo(sc, "tpfc-active", eps=0.05, runs=100)
+run = tpfc.run_physics(sc, "tpfc-active", eps=0.1)  # one PyBullet episode in this process
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from tpfc.app.episode_run import EpisodeRun, NominalPath
+from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.experiments.runner import Episodes, run_episodes, summarize
+from tpfc.app.methods import Guess, make_policy, scenario_guess
+from tpfc.app.scenarios import Scenario, load_scenario
+from tpfc.controllers.gains import GainComputer, Gains, Variant
+from tpfc.controllers.planner import Plan, Planner
+from tpfc.controllers.policy import BatchPlant
+
+
+@dataclass(frozen=True)
+class Nominal:
+    """A scenario's planned nominal and its feedback gains, with what each step cost."""
+
+    scenario: Scenario
+    guess: Guess
+    plan: Plan
+    gains: Gains
+    gain_time_s: float
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """Episodes of one method on the noisy model, with the `mc` summary of DESIGN.md."""
+
+    summary: dict[str, object]
+    episodes: Episodes
+    nominal: Plan
+
+
+def _scenario(scenario: Scenario | str) -> Scenario:
+    return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+
+
+def plan(scenario: Scenario | str, variant: Variant = "paper") -> Nominal:
+    """The nominal from the scenario's guess and its gains (`paper` or `active-set`)."""
+    sc = _scenario(scenario)
+    guess = scenario_guess(sc)
+    nominal = Planner(sc.problem).solve(sc.problem.x0, guess=(guess.x, guess.u))
+    start = time.perf_counter()
+    gains = GainComputer(sc.problem).compute(nominal.x, nominal.u, variant, t0=0)
+    return Nominal(sc, guess, nominal, gains, time.perf_counter() - start)
+
+
+def monte_carlo(
+    scenario: Scenario | str, method: str, eps: float, runs: int, seed: int = 0, progress: bool = False
+) -> MonteCarlo:
+    """`runs` episodes of `method` at noise ε on the model, all methods on the same draws per seed."""
+    sc = _scenario(scenario)
+    start = time.perf_counter()
+    policy = make_policy(sc, method, scenario_guess(sc))
+    policy.plan(sc.problem.x0)
+    batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, eps, seed), range(runs), progress)
+    summary = {"scenario": sc.name, "seed": seed, "nominal_cost": policy.nominal.cost}
+    summary |= summarize(method, eps, batch, time.perf_counter() - start)
+    return MonteCarlo(summary, batch, policy.nominal)
+
+
+def run_episode(
+    scenario: Scenario | str,
+    method: str = "tpfc-active",
+    plant: str = "physics",
+    eps: float = 0.0,
+    seed: int = 0,
+    progress: bool = False,
+) -> EpisodeRun:
+    """One closed-loop episode in this process, on the PyBullet world (`physics`) or the model."""
+    sc = _scenario(scenario)
+    start = time.perf_counter()
+    policy = make_policy(sc, method, scenario_guess(sc))
+    policy.plan(sc.problem.x0)
+    world: BatchPlant
+    if plant == "physics":
+        from tpfc.app.experiments.physics_plant import SinglePhysics  # PyBullet only when asked for
+
+        world = SinglePhysics(sc, eps, seed)
+    elif plant == "model":
+        world = ModelPlant(sc.problem, eps, seed)
+    else:
+        raise ValueError(f"plant: expected physics or model, got {plant!r}")
+    batch = run_episodes(sc.problem, policy, world, [0], progress)
+    nom = policy.nominal
+    path = NominalPath(nom.x, nom.u, nom.cost)
+    return EpisodeRun(sc, method, plant, "none", eps, seed, batch, path, time.perf_counter() - start)
+
+
+def run_physics(
+    scenario: Scenario | str, method: str = "tpfc-active", eps: float = 0.0, seed: int = 0
+) -> EpisodeRun:
+    """One PyBullet episode of `method` with actuator noise ε (what `tpfc run --link none` does)."""
+    return run_episode(scenario, method, "physics", eps, seed)
