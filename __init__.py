@@ -9,6 +9,7 @@ the notebook API of `tpfc.app.api` (see the README). They load on first use, so 
 from __future__ import annotations
 
 import importlib
+import sys
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -35,6 +36,10 @@ __all__ = [
     "run_episode",
     "run_physics",
 ]
+
+
+if "gymnasium" in sys.modules:  # gymnasium.make("tpfc:tpfc/Car-v0") imports us to register the ids
+    importlib.import_module("tpfc.app.gym_env")
 
 
 def __getattr__(name: str) -> Any:

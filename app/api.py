@@ -10,7 +10,9 @@ run = tpfc.run_physics(sc, "tpfc-active", eps=0.1)  # one PyBullet episode in th
 from __future__ import annotations
 
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass
+from pathlib import Path
 
 from tpfc.app.episode_run import EpisodeRun, NominalPath
 from tpfc.app.experiments.model_plant import ModelPlant
@@ -77,22 +79,30 @@ def run_episode(
     eps: float = 0.0,
     seed: int = 0,
     progress: bool = False,
+    video: Path | None = None,
 ) -> EpisodeRun:
-    """One closed-loop episode in this process, on the PyBullet world (`physics`) or the model."""
+    """One closed-loop episode in this process, on the PyBullet world (`physics`) or the model;
+    with `video` (.mp4 or .gif) the physics episode is filmed, one frame per control period."""
     sc = _scenario(scenario)
+    if plant not in ("physics", "model"):
+        raise ValueError(f"plant: expected physics or model, got {plant!r}")
+    if video is not None and plant != "physics":
+        raise ValueError("--video films the physics plant; the model plant has no world to show")
     start = time.perf_counter()
     policy = make_policy(sc, method, scenario_guess(sc))
     policy.plan(sc.problem.x0)
-    world: BatchPlant
-    if plant == "physics":
-        from tpfc.app.experiments.physics_plant import SinglePhysics  # PyBullet only when asked for
+    with ExitStack() as stack:
+        world: BatchPlant = ModelPlant(sc.problem, eps, seed)
+        if plant == "physics":
+            from tpfc.app.experiments.physics_plant import SinglePhysics  # PyBullet only when asked for
 
-        world = SinglePhysics(sc, eps, seed)
-    elif plant == "model":
-        world = ModelPlant(sc.problem, eps, seed)
-    else:
-        raise ValueError(f"plant: expected physics or model, got {plant!r}")
-    batch = run_episodes(sc.problem, policy, world, [0], progress)
+            world = physics = SinglePhysics(sc, eps, seed)
+            if video is not None:
+                from tpfc.app.report.video import FilmedPlant, VideoWriter
+
+                writer = stack.enter_context(VideoWriter(video, fps=1.0 / sc.problem.model.dt))
+                world = FilmedPlant(physics, physics.plant, writer)
+        batch = run_episodes(sc.problem, policy, world, [0], progress)
     nom = policy.nominal
     path = NominalPath(nom.x, nom.u, nom.cost)
     return EpisodeRun(sc, method, plant, "none", eps, seed, batch, path, time.perf_counter() - start)

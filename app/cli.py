@@ -99,14 +99,19 @@ def cmd_run(args: argparse.Namespace) -> None:
 
         if args.plant != "physics":
             raise ValueError("--link mavlink drives the physics plant; use --link none for the model plant")
+        if args.video is not None:
+            raise ValueError("--video films the episode in this process: add --link none")
         run = run_linked_episode(
             sc, args.method, args.eps, args.seed, args.out, args.gcs, not args.realtime, args.signing_key
         )
     else:
         from tpfc.app.api import run_episode
 
-        run = run_episode(sc, args.method, args.plant, args.eps, args.seed, progress=sys.stderr.isatty())
+        progress = sys.stderr.isatty()
+        run = run_episode(sc, args.method, args.plant, args.eps, args.seed, progress, args.video)
     summary = run.summary()
+    if args.video is not None:
+        print(f"video: {args.video}")
     print(
         f"{sc.name} {args.method} on {args.plant} (link {args.link}), eps={args.eps} seed={args.seed}: "
         f"cost {summary['cost_mean']:.6g} "
@@ -296,6 +301,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--gcs", default=GCS_DEFAULT, help="the vehicle's ground-station link (or none)")
     s.add_argument("--realtime", action="store_true", help="the vehicle on the wall clock, not lockstep")
     s.add_argument("--signing-key", type=Path, help="sign the link (32 raw bytes or a passphrase)")
+    s.add_argument(
+        "--video", type=Path, help="film the physics episode to FILE.mp4 or FILE.gif (--link none)"
+    )
     s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("sim", help="the PyBullet simulator as a MAVLink 2 vehicle")
