@@ -9,7 +9,6 @@ the notebook API of `tpfc.app.api` (see the README). They load on first use, so 
 from __future__ import annotations
 
 import importlib
-import sys
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -38,8 +37,7 @@ __all__ = [
 ]
 
 
-if "gymnasium" in sys.modules:  # gymnasium.make("tpfc:tpfc/Car-v0") imports us to register the ids
-    importlib.import_module("tpfc.app.gym_env")
+importlib.import_module("tpfc.app.gym_ids").register_envs()  # gymnasium.make("tpfc/Car-v0") etc.
 
 
 def __getattr__(name: str) -> Any:

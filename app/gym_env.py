@@ -9,9 +9,7 @@ minus the cost `tpfc mc` and `tpfc run` report. Terminated when the goal is reac
 guarded point touches an obstacle; truncated at the scenario's horizon N. Actuator noise ε·σ
 is drawn from the environment's seeded generator.
 
-Gymnasium 1.x registers third-party environments by import (its entry-point plugins are gone),
-so `gymnasium.make("tpfc:tpfc/Car-v0")` has Gymnasium import `tpfc`, which registers these ids;
-any import of `tpfc.app.gym_env` registers them as well.
+The ids are registered by `import tpfc` (see `tpfc.app.gym_ids`).
 """
 
 from __future__ import annotations
@@ -26,8 +24,6 @@ from tpfc.app.experiments.physics_plant import physics_specs
 from tpfc.app.scenarios import Scenario, load_scenario
 from tpfc.physics.camera import FollowCamera
 from tpfc.physics.plant import PhysicsPlant
-
-ENV_SCENARIOS = {"tpfc/Car-v0": "car", "tpfc/Trailers-v0": "trailers", "tpfc/Quadrotor-v0": "quadrotor"}
 
 
 class TPFCWorldEnv(gymnasium.Env[np.ndarray, np.ndarray]):
@@ -114,13 +110,3 @@ class TPFCWorldEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def close(self) -> None:
         self._plant.close()
-
-
-def register_envs() -> None:
-    """Register the three ids with Gymnasium (once; later calls change nothing)."""
-    for env_id, scenario in ENV_SCENARIOS.items():
-        if env_id not in gymnasium.registry:
-            gymnasium.register(env_id, entry_point=TPFCWorldEnv, kwargs={"scenario": scenario})
-
-
-register_envs()

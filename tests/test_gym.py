@@ -11,11 +11,12 @@ import pytest
 from conftest import planned
 from gymnasium.utils.env_checker import check_env
 
-import tpfc.app.gym_env  # noqa: F401 - registers the ids
+import tpfc  # noqa: F401 - registers the ids
 
 
 def test_make_without_importing_the_project_passes_the_checker(tmp_path) -> None:
-    """`gymnasium.make("tpfc:…")` in a fresh interpreter: Gymnasium itself imports `tpfc`."""
+    """`gymnasium.make("tpfc:…")` in a fresh interpreter: Gymnasium itself imports `tpfc`; and after
+    `import tpfc` in either order the bare id works."""
     code = (
         "import gymnasium; from gymnasium.utils.env_checker import check_env; "
         "env = gymnasium.make('tpfc:tpfc/Car-v0'); check_env(env.unwrapped); "
@@ -26,6 +27,14 @@ def test_make_without_importing_the_project_passes_the_checker(tmp_path) -> None
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.split()[0] == "tpfc/Car-v0"
+    code = (
+        "import tpfc, gymnasium; gymnasium.register_envs(tpfc); "
+        "print(gymnasium.make('tpfc/Quadrotor-v0').spec.id)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
+    assert out.stdout.strip() == "tpfc/Quadrotor-v0", out.stderr
 
 
 @pytest.mark.parametrize(("env_id", "nx", "nu"), [("tpfc/Trailers-v0", 6, 2), ("tpfc/Quadrotor-v0", 12, 4)])

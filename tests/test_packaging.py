@@ -41,7 +41,10 @@ def test_tpfc_imports_and_the_generic_names_do_not(tmp_path: Path) -> None:
 
 def test_the_api_loads_lazily(tmp_path: Path) -> None:
     """`import tpfc` stays light: `tpfc control` imports it before it prints its port."""
-    code = "import sys, tpfc; assert 'casadi' not in sys.modules; tpfc.load_scenario; print('ok')"
+    code = (
+        "import sys, tpfc; assert not {'casadi', 'pybullet'} & set(sys.modules), sorted(sys.modules); "
+        "tpfc.load_scenario; print('ok')"
+    )
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=60
     )
