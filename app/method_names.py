@@ -1,4 +1,6 @@
-"""The method names of the command line, in a module light enough for argument parsing (the
-companion prints its port before it imports any solver)."""
+"""Deprecated: the method names now come from the registry, `tpfc.app.methods.METHODS`; this
+re-export stays only until `app/cli.py` imports them from there."""
 
-METHODS = ("tpfc", "tpfc-active", "tlqr", "ilqg", "nmpc", "nmpc-primal")
+from tpfc.app.methods import METHODS
+
+__all__ = ["METHODS"]

@@ -1,21 +1,87 @@
-"""Method names of the command line → policies built for a scenario."""
+"""The control methods of the command line: one registry, method name → how to build its policy.
+
+Light to import: argument parsing lists `METHODS` before any solver loads (`tpfc control` prints
+its port first), so nothing here imports CasADi until a factory or `scenario_guess` runs.
+"""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tpfc.app.method_names import METHODS
-from tpfc.app.scenarios import Scenario
-from tpfc.controllers.guess import initial_guess
-from tpfc.controllers.ilqg import ILQGPolicy
-from tpfc.controllers.nmpc import NMPC
-from tpfc.controllers.planner import Planner, PlanningError
-from tpfc.controllers.policy import Policy
-from tpfc.controllers.tlqr import TLQR
-from tpfc.controllers.tpfc import TPFC
+if TYPE_CHECKING:
+    from tpfc.app.scenarios import Scenario
+    from tpfc.controllers.gains import Variant
+    from tpfc.controllers.policy import Policy
+    from tpfc.controllers.replanning import ReplanRule
+
+Factory = Callable[["Scenario", tuple[np.ndarray, np.ndarray]], "Policy"]
+
+
+@dataclass(frozen=True)
+class Method:
+    """A method: its factory (scenario, initial guess (x, u)) → a fresh policy with its own solver."""
+
+    name: str
+    factory: Factory
+    solves_every_step: bool = False  # an NLP per episode-step: hundreds of solves an episode
+
+
+def _rule(sc: Scenario) -> ReplanRule:
+    from tpfc.controllers.replanning import ReplanRule
+
+    return ReplanRule(sc.spec.replan.threshold, sc.spec.replan.min_interval)
+
+
+def _tpfc(variant: Variant, sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
+    from tpfc.controllers.tpfc import TPFC
+
+    return TPFC(sc.problem, guess, variant, _rule(sc))
+
+
+def _tlqr(sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
+    from tpfc.controllers.tlqr import TLQR
+
+    return TLQR(sc.problem, guess, sc.tlqr_weights(), _rule(sc))
+
+
+def _ilqg(sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
+    from tpfc.controllers.ilqg import ILQGPolicy
+
+    return ILQGPolicy(sc.problem, guess, sc.spec.ilqg.max_iter)
+
+
+def _nmpc(dual_warm: bool, sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
+    from tpfc.controllers.nmpc import NMPC
+
+    return NMPC(sc.problem, guess, dual_warm=dual_warm)
+
+
+REGISTRY: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method("tpfc", partial(_tpfc, "paper")),
+        Method("tpfc-active", partial(_tpfc, "active-set")),
+        Method("tlqr", _tlqr),
+        Method("ilqg", _ilqg),
+        Method("nmpc", partial(_nmpc, True), solves_every_step=True),
+        Method("nmpc-primal", partial(_nmpc, False), solves_every_step=True),
+    )
+}
+METHODS: tuple[str, ...] = tuple(REGISTRY)
+
+
+def find_method(name: str) -> Method:
+    """The registered method of this name; ValueError naming the known ones otherwise."""
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}") from None
 
 
 @dataclass(frozen=True)
@@ -30,6 +96,9 @@ class Guess:
 def scenario_guess(scenario: Scenario) -> Guess:
     """The scenario's RRT guess; with `[guess] starts = K`, the one of seeds seed … seed+K−1 from
     which Ipopt reaches the lowest cost (an RRT branch can wind a loop that Ipopt keeps)."""
+    from tpfc.controllers.guess import initial_guess
+    from tpfc.controllers.planner import Planner, PlanningError
+
     start = time.perf_counter()
     g, pb = scenario.spec.guess, scenario.problem
     candidates = [
@@ -51,14 +120,4 @@ def scenario_guess(scenario: Scenario) -> Guess:
 
 def make_policy(scenario: Scenario, method: str, guess: Guess) -> Policy:
     """A fresh policy (its own compiled solver) for `method` on `scenario`."""
-    pb, start, replan = scenario.problem, (guess.x, guess.u), scenario.spec.replan
-    if method in ("tpfc", "tpfc-active"):
-        variant = "paper" if method == "tpfc" else "active-set"
-        return TPFC(pb, start, variant, replan.threshold, min_interval=replan.min_interval)
-    if method == "tlqr":
-        return TLQR(pb, start, scenario.tlqr_weights(), replan.threshold, min_interval=replan.min_interval)
-    if method == "ilqg":
-        return ILQGPolicy(pb, start, scenario.spec.ilqg.max_iter)
-    if method in ("nmpc", "nmpc-primal"):
-        return NMPC(pb, start, dual_warm=method == "nmpc")
-    raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    return find_method(method).factory(scenario, (guess.x, guess.u))

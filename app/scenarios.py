@@ -6,7 +6,6 @@ misspelt weight never silently falls back to a default.
 
 from __future__ import annotations
 
-import inspect
 import tomllib
 from functools import cached_property
 from importlib import resources
@@ -18,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from tpfc.controllers.costs import Barrier, Cost, StateLimit
 from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
-from tpfc.controllers.models import BUILDERS, QUADROTOR_DEFAULTS, build_model
+from tpfc.controllers.models import BUILDERS, Model
 from tpfc.controllers.problem import Problem
 
 Vector = list[float]
@@ -166,15 +165,11 @@ class Scenario:
         builder = BUILDERS.get(s.model.name)
         if builder is None:
             raise ValueError(f"model.name: expected one of {sorted(BUILDERS)}, got {s.model.name!r}")
-        allowed = (
-            set(QUADROTOR_DEFAULTS)
-            if s.model.name == "quadrotor"
-            else set(list(inspect.signature(builder).parameters)[1:])
-        )
+        allowed = builder.params
         unknown = set(s.model.params) - allowed
         if unknown:
             raise ValueError(f"model.params: unknown {sorted(unknown)}; expected some of {sorted(allowed)}")
-        model = build_model(s.model.name, s.model.dt, s.model.params)
+        model = builder.build(s.model.dt, **s.model.params)
         n, m = model.nx, model.nu
         for field, value, size in (
             ("problem.x0", s.problem.x0, n),
@@ -204,7 +199,7 @@ class Scenario:
         return problem
 
     @staticmethod
-    def _limit(i: int, lim: StateLimitSection, model: Any) -> StateLimit:
+    def _limit(i: int, lim: StateLimitSection, model: Model) -> StateLimit:
         where = f"state_limits[{i}]"
         if lim.state not in model.state_names:
             raise ValueError(f"{where}.state: expected one of {list(model.state_names)}, got {lim.state!r}")
@@ -218,7 +213,7 @@ class Scenario:
             raise ValueError(f"{field}: mesh file {path} does not exist")
         return path
 
-    def _barriers(self, i: int, o: ObstacleSection, model: Any) -> list[Barrier]:
+    def _barriers(self, i: int, o: ObstacleSection, model: Model) -> list[Barrier]:
         where, dim = f"obstacles[{i}]", model.point_dim
         body = None
         if o.mesh is not None:

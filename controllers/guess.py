@@ -42,8 +42,8 @@ def _clear(problem: Problem, X: np.ndarray, max_barrier: float) -> np.ndarray:
     ok = ~problem.barrier_exceeds(X, max_barrier)
     for lim in problem.cost.limits:
         ok &= lim.level(np.moveaxis(X, -1, 0)) < 1.0
-    if problem.model.name == "trailers":
-        ok &= (np.abs(X[..., 2] - X[..., 4]) < MAX_HITCH) & (np.abs(X[..., 4] - X[..., 5]) < MAX_HITCH)
+    for i, j in problem.model.hitches:
+        ok &= np.abs(X[..., i] - X[..., j]) < MAX_HITCH
     return ok
 
 
@@ -121,7 +121,7 @@ def detour_line(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     """Hover-state path from start to goal, bent sideways around each ellipsoid it would cross."""
     model, N = problem.model, problem.N
     p0, pg = problem.x0[:3], problem.cost.goal[:3]
-    way = [p0]
+    stops = [p0]
     for b in problem.cost.barriers:
         ell = b.ellipsoid
         line = p0 + np.linspace(0, 1, 200)[:, None] * (pg - p0)
@@ -135,9 +135,8 @@ def detour_line(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
             side = -side
         while ell.level(closest) < 2.0:
             closest = closest + 0.05 * side
-        way.append(closest)
-    way.append(pg)
-    way = np.array(way)
+        stops.append(closest)
+    way = np.array([*stops, pg])
     seg = np.r_[0, np.cumsum(np.linalg.norm(np.diff(way, axis=0), axis=1))]
     s = np.linspace(0, seg[-1], N + 1)
     pos = np.column_stack([np.interp(s, seg, way[:, i]) for i in range(3)])

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpfc.controllers.gains import GainComputer, Gains
+from tpfc.controllers.feedback import AffineFeedback
+from tpfc.controllers.gains import GainComputer
 from tpfc.controllers.planner import Plan
 from tpfc.controllers.problem import Problem
 from tpfc.controllers.tlqr import lqr_gains
-from tpfc.controllers.tpfc import TPFC
 
 LAMBDA_FACTOR, LAMBDA_MIN, LAMBDA_MAX = 1.6, 1e-6, 1e10
 ALPHAS = 10.0 ** np.linspace(0, -3, 11)
@@ -197,23 +197,19 @@ class ILQG:
         return ILQGResult(x, u, K, cost, it, converged, reason, time.perf_counter() - start)
 
 
-class ILQGPolicy(TPFC):
-    """iLQG's trajectory and final-iteration gains as the feedback policy (no replanning)."""
+class ILQGPolicy(AffineFeedback):
+    """iLQG's own trajectory and final-iteration gains as the feedback policy; it never replans."""
 
     def __init__(self, problem: Problem, guess: tuple[np.ndarray, np.ndarray], max_iter: int = 500) -> None:
-        super().__init__(problem, guess, "paper", threshold=0.0)
-        self.name = "ilqg"
+        super().__init__(problem, guess, "ilqg")
         self.solver = ILQG(problem, max_iter)
-        self.result: ILQGResult | None = None
+
+    def build(self) -> None:
+        """Nothing to compile: the derivative functions are built with the solver."""
 
     def plan(self, x0: np.ndarray) -> None:
-        self.result = r = self.solver.solve(x0, self.guess)
-        self.plan_time_s, self.gain_time_s = r.time_s, 0.0  # iLQG's gains come with its solve
-        pb, n = self.problem, self.problem.model.nx
-        self.nominal = Plan(r.x, r.u, 0, r.cost, r.reason, r.iterations, r.time_s, np.zeros(n), np.zeros(0))
-        stage = pb.stage_costs(r.x[:-1], r.u)
-        to_go = np.r_[np.cumsum(stage[::-1])[::-1], 0.0] + pb.terminal_costs(r.x[-1:])[0]
-        no_prediction = np.zeros((pb.N + 1, n))  # threshold 0: the replanning rule never reads G, P
-        self.gains = Gains(
-            r.K, np.zeros((pb.N + 1, n, n)), no_prediction, to_go, np.zeros_like(r.u, dtype=bool), 0, "paper"
+        r = self.solver.solve(x0, self.guess)  # its gains come with its solve: gain_time_s stays 0
+        n = self.problem.model.nx
+        self._set_nominal(
+            Plan(r.x, r.u, 0, r.cost, r.reason, r.iterations, r.time_s, np.zeros(n), np.zeros(0)), r.K
         )

@@ -7,6 +7,7 @@ positions (car, each trailer, quadrotor body) on which obstacle barriers act.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -25,6 +26,7 @@ class Model:
     g_bar: ca.Function  # x -> ḡ(x), continuous input matrix (n_x × n_u)
     points: dict[str, ca.Function]  # name -> (x -> position), 2-D or 3-D
     params: dict[str, float] = field(default_factory=dict)
+    hitches: tuple[tuple[int, int], ...] = ()  # state index pairs (i, j): x_i − x_j is a hitch angle
 
     @property
     def nx(self) -> int:
@@ -55,6 +57,7 @@ def make_model(
     input_matrix: Callable[[ca.SX], ca.SX],
     points: dict[str, Callable[[ca.SX], ca.SX]],
     params: dict[str, float] | None = None,
+    hitches: tuple[tuple[int, int], ...] = (),
 ) -> Model:
     """A model from its continuous drift f̄(x) and input matrix ḡ(x), given as SX → SX maps."""
     x = ca.SX.sym("x", len(states))
@@ -67,6 +70,7 @@ def make_model(
         g_bar=ca.Function("g_bar", [x], [input_matrix(x)]),
         points={k: ca.Function(f"p_{k}", [x], [p(x)]) for k, p in points.items()},
         params=params or {},
+        hitches=hitches,
     )
 
 
@@ -132,6 +136,7 @@ def trailers(dt: float, L: float = 0.5, d1: float = 1.0, d2: float = 1.0) -> Mod
         input_matrix,
         {"car": lambda x: x[0:2], "trailer1": trailer(0), "trailer2": trailer(1)},
         {"L": L, "d1": d1, "d2": d2},
+        hitches=((2, 4), (4, 5)),  # car–trailer 1, trailer 1–trailer 2
     )
 
 
@@ -213,10 +218,23 @@ def quadrotor(dt: float, **overrides: float) -> Model:
     )
 
 
-BUILDERS: dict[str, Callable[..., Model]] = {
-    "car": car,
-    "trailers": trailers,
-    "quadrotor": quadrotor,
+@dataclass(frozen=True)
+class Builder:
+    """A bundled model: `build(dt, **params)`, and the parameters a scenario may set."""
+
+    build: Callable[..., Model]
+    params: frozenset[str]
+
+    @classmethod
+    def of_keywords(cls, build: Callable[..., Model]) -> Builder:
+        """A builder `(dt, p=default, …)` whose keyword parameters are the model's parameters."""
+        return cls(build, frozenset(list(inspect.signature(build).parameters)[1:]))
+
+
+BUILDERS: dict[str, Builder] = {
+    "car": Builder.of_keywords(car),
+    "trailers": Builder.of_keywords(trailers),
+    "quadrotor": Builder(quadrotor, frozenset(QUADROTOR_DEFAULTS)),
 }
 
 
@@ -224,4 +242,4 @@ def build_model(name: str, dt: float, params: dict[str, float]) -> Model:
     """Build a bundled model by name; parameters override its defaults."""
     if name not in BUILDERS:
         raise ValueError(f"unknown model {name!r}; expected one of {sorted(BUILDERS)}")
-    return BUILDERS[name](dt, **params)
+    return BUILDERS[name].build(dt, **params)

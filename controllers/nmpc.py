@@ -10,11 +10,13 @@ plan's control for this step and is counted.
 
 from __future__ import annotations
 
-import time
+from functools import partial
 
 import numpy as np
 
-from tpfc.controllers.planner import Plan, Planner, PlanningError
+from tpfc.controllers.online import OnlineSolves
+from tpfc.controllers.planner import Plan, Planner
+from tpfc.controllers.policy import PolicyStats, planned
 from tpfc.controllers.problem import Problem
 
 
@@ -31,22 +33,27 @@ class NMPC:
         self.problem, self.guess, self.dual_warm = problem, guess, dual_warm
         self.name = "nmpc" if dual_warm else "nmpc-primal"
         self.planner = planner or Planner(problem)
-        self.nominal: Plan | None = None
-        self.plan_time_s = 0.0
+        self._nominal: Plan | None = None
+        self._solves = OnlineSolves()
+
+    @property
+    def nominal(self) -> Plan:
+        """The first plan, from the start state (RuntimeError before `plan`)."""
+        return planned(self._nominal, self.name)
+
+    def build(self) -> None:
+        self.planner.build()
 
     def plan(self, x0: np.ndarray) -> None:
-        start = time.perf_counter()
-        self.nominal = self.planner.solve(x0, guess=self.guess)
-        self.plan_time_s = time.perf_counter() - start
+        self.adopt(self.planner.solve(x0, guess=self.guess))
+
+    def adopt(self, nominal: Plan) -> None:
+        """Start from a plan solved elsewhere (by a policy sharing this planner)."""
+        self._nominal = nominal
 
     def start(self, episodes: int) -> None:
-        if self.nominal is None:
-            raise RuntimeError("plan() must run before start()")
         self._plans: list[Plan] = [self.nominal] * episodes
-        self.replans = np.zeros(episodes, dtype=int)
-        self.failures = np.zeros(episodes, dtype=int)
-        self.iterations = np.zeros(episodes, dtype=int)
-        self.solve_time_s = 0.0
+        self._solves = OnlineSolves(episodes)
 
     def _solve(self, x: np.ndarray, t: int, previous: Plan) -> Plan:
         if self.dual_warm:
@@ -54,30 +61,25 @@ class NMPC:
         return self.planner.solve(x, t0=t, guess=(previous.x, previous.u))
 
     def act(self, t: int, X: np.ndarray) -> np.ndarray:
+        """The first control of a fresh solve from each measured state (the nominal's at the start)."""
         U = np.empty((X.shape[0], self.problem.model.nu))
+        x_start = self.nominal.x[0]
         for i, x in enumerate(X):
             previous = self._plans[i]
             if not np.all(np.isfinite(x)):
                 U[i] = previous.u[t]
                 continue
-            if t > 0 or not np.allclose(x, self.nominal.x[0], rtol=0, atol=1e-9):
-                start = time.perf_counter()
-                try:
-                    self._plans[i] = self._solve(x, t, previous)
-                    self.iterations[i] += self._plans[i].iterations
-                except PlanningError:
-                    self.failures[i] += 1
-                self.solve_time_s += time.perf_counter() - start
-                self.replans[i] += 1
+            if t > 0 or not np.allclose(x, x_start, rtol=0, atol=1e-9):
+                plan = self._solves.run(i, partial(self._solve, x, t, previous))
+                if plan is not None:  # a failed solve keeps the previous plan's control for this step
+                    self._plans[i] = plan
             U[i] = self._plans[i].u[t]
         return self.problem.clip(U)
 
-    def stats(self) -> dict[str, object]:
-        return {
-            "replans": self.replans.copy(),
-            "replan_failures": self.failures.copy(),
-            "plan_time_s": self.plan_time_s,
-            "gain_time_s": 0.0,
-            "replan_time_s": self.solve_time_s,
-            "iterations": self.iterations.copy(),
-        }
+    def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray | None:
+        """NMPC re-solves every step: no replanning rule."""
+        return None
+
+    def stats(self) -> PolicyStats:
+        """Every online solve counts as a replan, the failed ones too."""
+        return self._solves.stats(self._solves.attempts.copy(), self.nominal.solve_time_s)

@@ -18,8 +18,9 @@ import numpy as np
 from tpfc.controllers.problem import Problem
 
 ACCEPTED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-IPOPT_DEFAULTS: dict[str, object] = {"tol": 1e-8, "max_iter": 3000, "print_level": 0, "sb": "yes"}
-WARM_START: dict[str, object] = {
+IpoptOptions = dict[str, str | float]
+IPOPT_DEFAULTS: IpoptOptions = {"tol": 1e-8, "max_iter": 3000, "print_level": 0, "sb": "yes"}
+WARM_START: IpoptOptions = {
     "warm_start_init_point": "yes",
     "warm_start_bound_push": 1e-9,
     "warm_start_mult_bound_push": 1e-9,
@@ -59,7 +60,7 @@ class Plan:
 class Planner:
     """Builds the NLP once; `solve` plans from any state at any start time t0."""
 
-    def __init__(self, problem: Problem, ipopt: dict[str, object] | None = None) -> None:
+    def __init__(self, problem: Problem, ipopt: IpoptOptions | None = None) -> None:
         self.problem = problem
         self.ipopt = {**IPOPT_DEFAULTS, **(ipopt or {})}
         N, n, m = problem.N, problem.model.nx, problem.model.nu
@@ -79,6 +80,11 @@ class Planner:
     def _build(self, warm: bool) -> ca.Function:
         opts = {**self.ipopt, **(WARM_START if warm else {})}
         return ca.nlpsol("tpfc_nlp", "ipopt", self._nlp, {"ipopt": opts, "print_time": False})
+
+    def build(self) -> None:
+        """Compile both solvers now (the cold one plans, the warm one replans), so that no solve's
+        time includes a compilation."""
+        _ = self._cold, self._warm
 
     @cached_property
     def _cold(self) -> ca.Function:
@@ -108,7 +114,7 @@ class Planner:
         ubu = np.where(active[:, None] > 0, pb.u_upper, 0.0)
         lbx = np.r_[np.full(self._n_x_vars, -np.inf), lbu.ravel()]
         ubx = np.r_[np.full(self._n_x_vars, np.inf), ubu.ravel()]
-        args: dict[str, object] = {
+        args: dict[str, np.ndarray | float] = {
             "p": np.r_[x_init, active],
             "lbx": lbx,
             "ubx": ubx,

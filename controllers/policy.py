@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 
@@ -60,6 +60,16 @@ class Policy(Protocol):
     def stats(self) -> PolicyStats:
         """Counters for the results: replans per episode, solver times."""
         ...
+
+
+T = TypeVar("T")
+
+
+def planned(value: T | None, policy: str) -> T:
+    """What `plan` sets, once it has: using a policy before planning it is the caller's bug."""
+    if value is None:
+        raise RuntimeError(f"{policy}: plan() must run first")
+    return value
 
 
 class BatchPlant(Protocol):

@@ -16,7 +16,7 @@ import numpy as np
 from tpfc.controllers.gains import Gains
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.problem import Problem
-from tpfc.controllers.tpfc import TPFC
+from tpfc.controllers.replanning import Replanning, ReplanRule
 
 
 def lqr_gains(
@@ -34,7 +34,7 @@ def lqr_gains(
     return K
 
 
-class TLQR(TPFC):
+class TLQR(Replanning):
     """T-PFC's nominal with LQR feedback of separately tuned weights."""
 
     def __init__(
@@ -42,15 +42,14 @@ class TLQR(TPFC):
         problem: Problem,
         guess: tuple[np.ndarray, np.ndarray],
         weights: tuple[np.ndarray, np.ndarray, np.ndarray],
-        threshold: float = 0.1,
+        rule: ReplanRule | None = None,
         planner: Planner | None = None,
-        min_interval: int = 5,
     ) -> None:
-        super().__init__(problem, guess, "paper", threshold, planner, min_interval)
-        self.name = "tlqr"
+        super().__init__(problem, guess, "tlqr", rule or ReplanRule(), planner)
         self.Q, self.Qf, self.R = weights
 
     def feedback(self, plan: Plan, t0: int) -> Gains:
-        gains = super().feedback(plan, t0)
+        """Riccati gains of (Q, Q_f, R) along the plan; G and P stay T-PFC's, for the replanning rule."""
+        gains = self.gain_computer.compute(plan.x, plan.u, "paper", t0=t0)
         A, B = self.gain_computer.expand(plan.x, plan.u)[:2]
         return replace(gains, K=lqr_gains(A, B, self.Q, self.R, self.Qf, t0))

@@ -15,8 +15,8 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
+from tpfc.physics.kinds import PhysicsVehicle, make_vehicle
 from tpfc.physics.spec import VehicleSpec, WorldSpec
-from tpfc.physics.vehicles import GroundVehicle, Quadrotor
 
 
 class PhysicsPlant:
@@ -30,7 +30,7 @@ class PhysicsPlant:
         self.vehicle_spec, self.world, self.eps = vehicle, world, eps
         self.substeps = max(1, round(vehicle.control_period * world.substep_hz))
         self.client = p.connect(p.DIRECT)
-        self.vehicle: GroundVehicle | Quadrotor | None = None
+        self.vehicle: PhysicsVehicle | None = None  # built by each reset
         self.sim_time = 0.0
 
     def close(self) -> None:
@@ -43,7 +43,7 @@ class PhysicsPlant:
         with contextlib.suppress(Exception):  # at interpreter shutdown pybullet may be gone already
             self.close()
 
-    def _build(self) -> None:
+    def _build(self) -> PhysicsVehicle:
         c = self.client
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
@@ -58,22 +58,27 @@ class PhysicsPlant:
             visual = p.createVisualShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=c)
             self.obstacles.append(p.createMultiBody(0, shape, visual, physicsClientId=c))
         self._obstacle_ids = frozenset(self.obstacles)
-        spec = self.vehicle_spec
-        self.vehicle = Quadrotor(c, spec) if spec.kind == "quadrotor" else GroundVehicle(c, spec)
-        for link in range(-1, p.getNumJoints(self.vehicle.body, physicsClientId=c)):
-            p.changeDynamics(self.vehicle.body, link, lateralFriction=self.world.friction, physicsClientId=c)
+        vehicle = make_vehicle(c, self.vehicle_spec)
+        for link in range(-1, p.getNumJoints(vehicle.body, physicsClientId=c)):
+            p.changeDynamics(vehicle.body, link, lateralFriction=self.world.friction, physicsClientId=c)
+        return vehicle
+
+    def _running(self) -> PhysicsVehicle:
+        if self.vehicle is None:
+            raise RuntimeError("reset() must run before the vehicle is stepped")
+        return self.vehicle
 
     def reset(self, seed: int | list[int] = 0) -> np.ndarray:
         """Rebuild the world and start the vehicle at x0; the seed (an int or a list of ints, as
         numpy's SeedSequence takes) fixes the actuator noise."""
-        self._build()
+        self.vehicle = vehicle = self._build()
         self.rng = np.random.default_rng(seed)
         self.sim_time, self.collided = 0.0, False
-        return self.vehicle.state()
+        return vehicle.state()
 
     def step(self, u: np.ndarray) -> np.ndarray:
         """Hold the control for one period; returns the state in model coordinates."""
-        spec = self.vehicle_spec
+        spec, vehicle = self.vehicle_spec, self._running()
         u = np.asarray(u, dtype=float)
         if not np.all(np.isfinite(u)):
             raise ValueError(f"non-finite control {u}")
@@ -81,16 +86,16 @@ class PhysicsPlant:
             u + self.eps * spec.noise_scale * self.rng.standard_normal(u.shape), spec.u_lower, spec.u_upper
         )
         dt = 1.0 / self.world.substep_hz
-        every = self.vehicle.update_every
+        every = vehicle.update_every
         for i in range(self.substeps):
             if i % every == 0:
-                self.vehicle.apply(noisy, dt * min(every, self.substeps - i))
+                vehicle.apply(noisy, dt * min(every, self.substeps - i))
             p.stepSimulation(physicsClientId=self.client)
             self.collided |= self.in_contact()
         self.sim_time += self.substeps * dt
-        return self.vehicle.state()
+        return vehicle.state()
 
     def in_contact(self) -> bool:
         """True while the vehicle touches any obstacle."""
-        contacts = p.getContactPoints(self.vehicle.body, physicsClientId=self.client)
+        contacts = p.getContactPoints(self._running().body, physicsClientId=self.client)
         return any(c[2] in self._obstacle_ids for c in contacts)  # c[2]: the other body

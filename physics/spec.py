@@ -19,7 +19,7 @@ DEFAULT_SOLVER_ITERATIONS = 20  # Bullet's default is 50; 20 tracks as well here
 class VehicleSpec:
     """Which robot, its URDF, its model parameters, start state and control period and bounds."""
 
-    kind: str  # "car", "trailers" or "quadrotor"
+    kind: str  # a key of `physics.kinds.VEHICLES`
     urdf: Path
     params: dict[str, float]
     x0: np.ndarray

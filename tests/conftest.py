@@ -8,7 +8,7 @@ import pytest
 
 from tpfc.app.methods import make_policy, scenario_guess
 from tpfc.app.scenarios import Scenario, load_scenario
-from tpfc.controllers.tpfc import TPFC
+from tpfc.controllers.replanning import Replanning
 
 
 @functools.cache
@@ -17,14 +17,15 @@ def scenario(name: str) -> Scenario:
 
 
 @functools.cache
-def planned(name: str, method: str = "tpfc") -> TPFC:
-    """A policy with its nominal and gains computed (shared: tests must not mutate it)."""
+def planned(name: str, method: str = "tpfc") -> Replanning:
+    """A planner-based policy with its nominal and gains computed (shared: tests must not mutate it)."""
     sc = scenario(name)
     policy = make_policy(sc, method, scenario_guess(sc))
+    assert isinstance(policy, Replanning)
     policy.plan(sc.problem.x0)
     return policy
 
 
 @pytest.fixture(scope="session")
-def car_paper() -> TPFC:
+def car_paper() -> Replanning:
     return planned("car-paper")

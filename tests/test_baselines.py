@@ -63,8 +63,9 @@ def test_nmpc_without_noise_reproduces_the_nominal() -> None:
     base = planned("trailers-paper")
     pb = base.problem
     nmpc = NMPC(pb, base.guess, base.planner)
-    nmpc.nominal = base.nominal
+    nmpc.adopt(base.nominal)
     batch = run_episodes(pb, nmpc, ModelPlant(pb, 0.0), range(1))
     np.testing.assert_allclose(batch.x[0], base.nominal.x, atol=1e-4)
     assert batch.cost[0] == pytest.approx(base.nominal.cost, rel=1e-5)
-    assert nmpc.failures.sum() == 0 and nmpc.replans[0] == pb.N - 1
+    stats = nmpc.stats()
+    assert stats.replan_failures.sum() == 0 and stats.replans[0] == pb.N - 1

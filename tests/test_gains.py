@@ -12,13 +12,13 @@ from tpfc.controllers.gains import GainComputer
 from tpfc.controllers.models import make_model
 from tpfc.controllers.planner import Planner
 from tpfc.controllers.problem import Problem
-from tpfc.controllers.tpfc import TPFC
+from tpfc.controllers.replanning import Replanning
 
 FD_STEP = 1e-4
 TIGHT = {"tol": 1e-11, "acceptable_tol": 1e-9}
 
 
-def policy_jacobian(planner: Planner, policy: TPFC, t: int) -> np.ndarray:
+def policy_jacobian(planner: Planner, policy: Replanning, t: int) -> np.ndarray:
     """∂u*_t/∂x_t by central differences of re-solved tail problems from x̄_t ± h e_j."""
     nom = policy.nominal
     cols = []
@@ -107,7 +107,7 @@ def test_both_variants_equal_finite_horizon_lqr_on_a_linear_quadratic_problem() 
         np.testing.assert_allclose(gains.P[0], P, rtol=1e-9)
 
 
-def test_variants_differ_exactly_where_a_bound_is_active(car_paper: TPFC) -> None:
+def test_variants_differ_exactly_where_a_bound_is_active(car_paper: Replanning) -> None:
     active = planned("car-paper", "tpfc-active").gains
     paper = car_paper.gains
     assert active.active.any(), "car-paper saturates its speed on the nominal"

@@ -8,20 +8,17 @@ import pytest
 from tests.conftest import planned
 from tpfc.app.experiments.model_plant import ModelPlant, episode_noise
 from tpfc.app.experiments.runner import run_episodes, summarize
+from tpfc.controllers.replanning import ReplanRule
 from tpfc.controllers.tpfc import TPFC
 
 
 def fresh(name: str, method: str = "tpfc", threshold: float | None = None) -> TPFC:
-    """A policy sharing the cached nominal, with its own per-episode state."""
+    """A policy sharing the cached nominal and planner, with its own per-episode state."""
     base = planned(name, method)
-    policy = TPFC(
-        base.problem,
-        base.guess,
-        base.variant,
-        base.threshold if threshold is None else threshold,
-        base.planner,
-    )
-    policy.nominal, policy.gains = base.nominal, base.gains
+    assert isinstance(base, TPFC)
+    rule = base.rule if threshold is None else ReplanRule(threshold, base.rule.min_interval)
+    policy = TPFC(base.problem, base.guess, base.variant, rule, base.planner)
+    policy.adopt(base.nominal)
     return policy
 
 
@@ -78,7 +75,7 @@ def test_replanning_fires_on_the_cost_fraction_and_resets_it() -> None:
     pb = policy.problem
     batch = run_episodes(pb, policy, ModelPlant(pb, 0.1, seed=1), range(4))
     assert batch.replans.sum() > 0
-    assert policy.replan_failures.sum() == 0
+    assert policy.stats().replan_failures.sum() == 0
     summary = summarize("tpfc-active", 0.1, batch, 1.0)
     assert summary["replans_mean"] == pytest.approx(batch.replans.mean())
     t = pb.N - 1

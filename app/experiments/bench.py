@@ -26,8 +26,7 @@ def bench(sc: Scenario, methods: list[str], runs: int, eps: float, seed: int) ->
     for method in methods:
         start = time.perf_counter()
         policy = make_policy(sc, method, guess)
-        if policy.name != "ilqg":
-            policy.planner._cold  # noqa: B018 - compile now, so plan_s is the solve alone
+        policy.build()  # compile now, so that plan_s is the solve alone
         build_s = time.perf_counter() - start
         policy.plan(pb.x0)
         single = run_episodes(pb, policy, ModelPlant(pb, eps, seed), [0])
@@ -37,10 +36,10 @@ def bench(sc: Scenario, methods: list[str], runs: int, eps: float, seed: int) ->
         mc_s = time.perf_counter() - start
         stats = policy.stats()
         rows[method] = {
-            "total_s": stats["plan_time_s"] + stats["gain_time_s"] + single.online_s,
+            "total_s": stats.plan_time_s + stats.gain_time_s + single.online_s,
             "build_s": build_s,
-            "plan_s": stats["plan_time_s"],
-            "gain_s": stats["gain_time_s"],
+            "plan_s": stats.plan_time_s,
+            "gain_s": stats.gain_time_s,
             "online_per_step_s": online,
             "mc_s": mc_s,
             "cost_mean": float(np.nanmean(batch.cost)),

@@ -48,4 +48,4 @@ class ModelPlant:
 
     def collided(self, X: np.ndarray) -> np.ndarray:
         """A guarded point entered an obstacle's solid at some step: X (M, T, n) -> (M,)."""
-        return self.problem.collisions(X).any(axis=1)
+        return np.asarray(self.problem.collisions(X).any(axis=1))

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tpfc.app.kinds import vehicle_kind
 from tpfc.app.scenarios import Scenario, ScenarioError
 from tpfc.physics.plant import PhysicsPlant
 from tpfc.physics.spec import VehicleSpec, WorldSpec
@@ -36,7 +37,8 @@ def physics_specs(sc: Scenario, friction: float | None = None) -> tuple[VehicleS
     world = WorldSpec(obstacle_meshes=tuple(sc.summary_meshes()))
     if friction is not None:
         world = replace(world, friction=friction)
-    if pb.model.name != "quadrotor" and not world.obstacle_meshes and pb.cost.barriers:
+    # a ground vehicle's obstacles are solids; a flying vehicle may avoid volumes without one
+    if not vehicle_kind(pb.model.name).airborne and not world.obstacle_meshes and pb.cost.barriers:
         raise ScenarioError(f"{sc.path}: obstacles have no mesh, so the physics world would have none")
     return vehicle, world
 

@@ -12,30 +12,12 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 from tqdm import tqdm
 
-from tpfc.controllers.policy import Policy
+from tpfc.controllers.policy import BatchPlant, Policy
 from tpfc.controllers.problem import Problem
-
-
-class BatchPlant(Protocol):
-    name: str
-
-    def reset(self, episodes: Sequence[int]) -> np.ndarray: ...
-
-    def step(self, U: np.ndarray) -> np.ndarray: ...
-
-    @property
-    def applied(self) -> np.ndarray:
-        """The controls the last step really applied (after actuator noise and saturation)."""
-        ...
-
-    def collided(self, X: np.ndarray) -> np.ndarray:
-        """Per episode, whether it hit an obstacle, given its trajectory X (M, N+1, n)."""
-        ...
 
 
 @dataclass(frozen=True)
@@ -73,7 +55,7 @@ def run_episodes(
         online += time.perf_counter() - start
         X[:, t + 1] = plant.step(command)
         U[:, t] = plant.applied
-    replans = np.asarray(policy.stats().get("replans", np.zeros(M, dtype=int)))
+    replans = policy.stats().replans
     return evaluate(problem, X, U, plant.collided(np.nan_to_num(X, nan=np.inf)), replans, episodes, online)
 
 

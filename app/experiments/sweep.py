@@ -24,11 +24,11 @@ from tqdm import tqdm
 from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.experiments.store import EpisodeRow, NominalRow, Store, pack
-from tpfc.app.methods import METHODS, make_policy, scenario_guess
+from tpfc.app.methods import METHODS, find_method, make_policy, scenario_guess
 from tpfc.app.scenarios import load_scenario
 from tpfc.controllers.policy import Policy
 
-BATCH = 10  # episodes per unit for the vectorised methods
+BATCH = 10  # episodes per unit for the vectorised methods (a method that solves every step: 1)
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ def plan_units(
     for method in methods:
         for eps in grid:
             todo = sorted(set(range(runs)) - store.done(name, method, eps, seed))
-            size = 1 if method.startswith("nmpc") else BATCH
+            size = 1 if find_method(method).solves_every_step else BATCH
             units += [
                 Unit(scenario, method, eps, seed, tuple(todo[i : i + size]))
                 for i in range(0, len(todo), size)
@@ -121,7 +121,8 @@ def run_unit(unit: Unit) -> tuple[list[EpisodeRow], NominalRow]:
         for i, e in enumerate(unit.episodes)
     ]
     nom = policy.nominal
-    return rows, NominalRow(sc.name, unit.method, nom.cost, pack(nom.x), pack(nom.u), policy.plan_time_s)
+    plan_s = policy.stats().plan_time_s
+    return rows, NominalRow(sc.name, unit.method, nom.cost, pack(nom.x), pack(nom.u), plan_s)
 
 
 def _local(units: list[Unit], workers: int) -> Iterator[tuple[list[EpisodeRow], NominalRow]]:

@@ -78,7 +78,7 @@ def fingerprint(
 def write_figures(store: Store, sc: Scenario, out: Path) -> list[Path]:
     name, written = sc.name, []
     data = _per_method(store, name)
-    nominal_cost = {m: store.nominal(name, m)[0] for m in data if store.nominal(name, m)}
+    nominal_cost = {m: nom[0] for m in data if (nom := store.nominal(name, m)) is not None}
 
     fig, (ax, axn) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     for method, d in data.items():
@@ -114,14 +114,18 @@ def write_figures(store: Store, sc: Scenario, out: Path) -> list[Path]:
     model = sc.problem.model
     fig, axes = plt.subplots(model.nu, 1, figsize=(8, 2.2 * model.nu), constrained_layout=True, squeeze=False)
     t = np.arange(sc.problem.N) * model.dt
+    shown: list[np.ndarray] = []  # methods planned by the same Ipopt solve share a nominal: draw it once
     for method in data:
-        nom = store.nominal(name, method)
+        nom, nominal_u = store.nominal(name, method), None
+        if nom is not None and not any(np.array_equal(nom[2], u) for u in shown):
+            nominal_u = nom[2]
+            shown.append(nominal_u)
         controls = store.controls(name, method, top)
         for i, cname in enumerate(model.control_names):
             a = axes[i, 0]
             (line,) = a.plot(t, controls[..., i].mean(axis=0), label=f"{method} closed loop (mean)")
-            if nom is not None and method in ("tpfc", "tpfc-active"):
-                a.plot(t, nom[2][:, i], ":", color=line.get_color(), label=f"{method} nominal")
+            if nominal_u is not None:
+                a.plot(t, nominal_u[:, i], ":", color=line.get_color(), label=f"{method} nominal")
             a.set_ylabel(cname)
     axes[0, 0].legend(fontsize=7)
     axes[-1, 0].set_xlabel("t [s]")

@@ -1,0 +1,44 @@
+"""Bookkeeping of the online Ipopt solves of a batch: T-PFC's and T-LQR's replans, NMPC's every step.
+
+A failed solve is counted, never raised: the episode carries on with the plan it had.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from tpfc.controllers.planner import Plan, PlanningError
+from tpfc.controllers.policy import PolicyStats
+
+
+class OnlineSolves:
+    """Per episode: solves attempted, failed, their Ipopt iterations; and the time all of them took."""
+
+    def __init__(self, episodes: int = 0) -> None:
+        self.attempts = np.zeros(episodes, dtype=int)
+        self.failures = np.zeros(episodes, dtype=int)
+        self.iterations = np.zeros(episodes, dtype=int)
+        self.time_s = 0.0
+
+    def run(self, episode: int, solve: Callable[[], Plan]) -> Plan | None:
+        """One solve for an episode, timed; None if Ipopt failed."""
+        start = time.perf_counter()
+        self.attempts[episode] += 1
+        try:
+            plan = solve()
+        except PlanningError:
+            self.failures[episode] += 1
+            return None
+        finally:
+            self.time_s += time.perf_counter() - start
+        self.iterations[episode] += plan.iterations
+        return plan
+
+    def stats(self, replans: np.ndarray, plan_time_s: float, gain_time_s: float = 0.0) -> PolicyStats:
+        """The policy's statistics, `replans` being what it counts as one."""
+        return PolicyStats(
+            replans, self.failures.copy(), plan_time_s, gain_time_s, self.time_s, self.iterations.copy()
+        )

@@ -1,0 +1,129 @@
+"""Replanning on top of the affine feedback: the paper's Algorithm 1 rule, for T-PFC and T-LQR.
+
+At each step the policy predicts the cost-to-go of the measured state with the second-order
+expansion `Ĵ_t = J̄_t + G_t δx + ½ δxᵀ P_t δx` and replans an episode when its *cost fraction*
+`max(|Ĵ_t − J̄_t|, l(x_t) − l(x̄_t)) / J̄_0` exceeds the scenario's threshold, J̄_0 being the
+first nominal's total cost and l the state part of the stage cost.
+Normalising by J̄_0 rather than by the remaining J̄_t keeps the rule from firing on every step
+near the goal, where J̄_t → 0. Replans of an episode are at least `min_interval` steps apart:
+near an obstacle the barrier's curvature makes ½ δxᵀ P δx jump past the threshold after a single
+noisy step, and replanning every step would turn T-PFC into a costly NMPC. A replan
+warm-starts Ipopt from the episode's remaining nominal.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from tpfc.controllers.feedback import AffineFeedback
+from tpfc.controllers.gains import GainComputer, Gains
+from tpfc.controllers.online import OnlineSolves
+from tpfc.controllers.planner import Plan, Planner
+from tpfc.controllers.policy import PolicyStats, planned
+from tpfc.controllers.problem import Problem
+
+
+@dataclass(frozen=True)
+class ReplanRule:
+    """When an episode replans: cost fraction above `threshold` (0: never), `min_interval` steps apart."""
+
+    threshold: float = 0.1
+    min_interval: int = 5
+
+
+class Replanning(AffineFeedback, ABC):
+    """An Ipopt nominal with feedback gains about it, re-solved per episode when the cost drifts.
+
+    Subclasses choose the gains (`feedback`); the co-state G and Hessian P of the cost-to-go that
+    the rule reads are T-PFC's for every subclass, since they predict the cost an episode is charged.
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        guess: tuple[np.ndarray, np.ndarray],
+        name: str,
+        rule: ReplanRule,
+        planner: Planner | None = None,
+    ) -> None:
+        super().__init__(problem, guess, name)
+        self.rule = rule
+        self.planner = planner or Planner(problem)
+        self.gain_computer = GainComputer(problem)
+        self._gains: Gains | None = None
+        self._solves = OnlineSolves()
+
+    @abstractmethod
+    def feedback(self, plan: Plan, t0: int) -> Gains:
+        """Gains about a plan for t ≥ t0."""
+
+    @property
+    def gains(self) -> Gains:
+        """The gains about the nominal (RuntimeError before `plan`)."""
+        return planned(self._gains, self.name)
+
+    def build(self) -> None:
+        self.planner.build()
+
+    def plan(self, x0: np.ndarray) -> None:
+        self.adopt(self.planner.solve(x0, guess=self.guess))
+
+    def adopt(self, nominal: Plan) -> None:
+        """Follow a nominal solved elsewhere (by a policy sharing this planner) with gains of our own."""
+        start = time.perf_counter()
+        self._gains = self.feedback(nominal, t0=0)
+        self.gain_time_s = time.perf_counter() - start
+        self._set_nominal(nominal, self._gains.K)
+
+    def start(self, episodes: int) -> None:
+        super().start(episodes)
+        M, g = episodes, self.gains
+        self._plans: list[Plan] = [self.nominal] * M
+        self._G = np.repeat(g.G[None], M, axis=0)
+        self._P = np.repeat(g.P[None], M, axis=0)
+        self._solves = OnlineSolves(M)
+        self._last_replan = np.full(M, -self.rule.min_interval)
+
+    def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray:
+        """max(|Ĵ_t(x) − J̄_t|, l(x) − l(x̄_t)) / J̄_0 per episode.
+
+        The second term is the measured excess of the state cost over the nominal's: a state that
+        has slid into a barrier or a steering limit, whose exponential growth the quadratic
+        expansion of the cost-to-go cannot see, triggers a replan as well."""
+        dx = X - self._x[:, t]
+        pred_delta = np.einsum("mi,mi->m", self._G[:, t], dx)
+        pred_delta += 0.5 * np.einsum("mi,mij,mj->m", dx, self._P[:, t], dx)
+        zero_u = np.zeros((len(X), self.problem.model.nu))
+        excess = self.problem.stage_costs(X, zero_u) - self.problem.stage_costs(self._x[:, t], zero_u)
+        return np.maximum(np.abs(pred_delta), excess) / max(abs(self.nominal.cost), 1e-12)
+
+    def _replan(self, i: int, t: int, x: np.ndarray) -> None:
+        plan = self._solves.run(i, lambda: self.planner.solve(x, t0=t, warm=self._plans[i]))
+        if plan is None:
+            return
+        g = self.feedback(plan, t0=t)
+        self._plans[i] = plan
+        self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], g.K[t:]
+        self._G[i, t:], self._P[i, t:] = g.G[t:], g.P[t:]
+
+    def act(self, t: int, X: np.ndarray) -> np.ndarray:
+        """Replan the episodes whose cost fraction is past the threshold, then the feedback law."""
+        rule = self.rule
+        if t > 0 and rule.threshold > 0:
+            finite = np.all(np.isfinite(X), axis=1)
+            fraction = self.cost_fraction(t, X)
+            rested = t - self._last_replan >= rule.min_interval
+            for i in np.flatnonzero(finite & rested & (fraction > rule.threshold)):
+                self._replan(int(i), t, X[i])
+                self._last_replan[i] = t
+        return super().act(t, X)
+
+    def stats(self) -> PolicyStats:
+        """A replan is a successful re-solve; the failed ones are counted apart."""
+        solves = self._solves
+        replans = solves.attempts - solves.failures
+        return solves.stats(replans, self.nominal.solve_time_s, self.gain_time_s)
