@@ -21,12 +21,15 @@ class VehicleKind:
     airborne: bool  # hovers then lands on failsafe; takes NAV_TAKEOFF / NAV_LAND
     position_dims: int  # state indices 0 … d−1 are the position a waypoint sets (ENU metres)
     yaw_index: int  # the heading's index in the model state (radians, ENU)
+    # the state starts with position, roll-pitch-yaw, velocity and FLU body rates (a free body);
+    # otherwise it starts with x, y and heading on the ground plane, and the twist is differenced
+    rigid_body: bool
 
 
 KINDS: dict[str, VehicleKind] = {
-    "car": VehicleKind("car", mavlink.MAV_TYPE_GROUND_ROVER, False, 2, 2),
-    "trailers": VehicleKind("trailers", mavlink.MAV_TYPE_GROUND_ROVER, False, 2, 2),
-    "quadrotor": VehicleKind("quadrotor", mavlink.MAV_TYPE_QUADROTOR, True, 3, 5),
+    "car": VehicleKind("car", mavlink.MAV_TYPE_GROUND_ROVER, False, 2, 2, False),
+    "trailers": VehicleKind("trailers", mavlink.MAV_TYPE_GROUND_ROVER, False, 2, 2, False),
+    "quadrotor": VehicleKind("quadrotor", mavlink.MAV_TYPE_QUADROTOR, True, 3, 5, True),
 }
 
 

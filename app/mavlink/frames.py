@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from tpfc.app.kinds import vehicle_kind
+
 ENU_TO_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])
 EARTH_RADIUS_M = 6378137.0
@@ -96,7 +98,7 @@ def pose_from_enu(
 
 def model_pose(model: str, x: np.ndarray, x_prev: np.ndarray, dt: float) -> Pose:
     """The MAVLink pose of a model state; ground vehicles' twist by differences of two states."""
-    if model == "quadrotor":
+    if vehicle_kind(model).rigid_body:
         return pose_from_enu(x[0:3], x[3:6], x[6:9], x[9:12])
     position = np.array([x[0], x[1], 0.0])
     velocity = np.array([x[0] - x_prev[0], x[1] - x_prev[1], 0.0]) / dt

@@ -14,11 +14,13 @@ import hashlib
 import json
 import socket
 import struct
+import sys
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO, TextIO
+from typing import BinaryIO, Protocol, TextIO
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -140,6 +142,50 @@ def statustexts(text: str, severity: int, chunk_id: int) -> list[mavlink.MAVLink
     if len(chunks[-1]) == 50:
         chunks.append(b"")  # a full last chunk needs an empty one after it to end the text
     return [mavlink.MAVLink_statustext_message(severity, c, chunk_id, i) for i, c in enumerate(chunks)]
+
+
+class Announcer:
+    """Events and refusals as STATUSTEXT through `send` (in MAVLink 2 chunks if long) and as a
+    `WHO: text` line on stderr, which `tpfc run` echoes live."""
+
+    def __init__(
+        self, send: Callable[[mavlink.MAVLink_message], None], who: str, quiet: bool = False
+    ) -> None:
+        self.send, self.who, self.quiet = send, who, quiet
+        self.text_id = 0
+
+    def __call__(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        self.text_id = self.text_id % 0xFFFF + 1
+        for msg in statustexts(text, severity, self.text_id):
+            self.send(msg)
+        if not self.quiet:
+            self.log(text)
+
+    def log(self, text: str) -> None:
+        """A line on stderr only (what the links need not hear)."""
+        print(f"{self.who}: {text}", file=sys.stderr, flush=True)
+
+
+class Endpoint(Protocol):
+    """What the vehicle's services need of a link (a `Link`, or a recording fake in unit tests):
+    sending a message, forwarding another link's raw bytes, and its counters."""
+
+    dropped: Counter[str]
+    received: int
+
+    def send(self, msg: mavlink.MAVLink_message) -> None: ...
+
+    def write(self, buf: bytes) -> None: ...
+
+
+# what a service does with one message addressed to it, from the link it came on
+Handler = Callable[[Endpoint, mavlink.MAVLink_message], None]
+
+
+class Announce(Protocol):
+    """Tell both links (STATUSTEXT) and the log: how services report events and refusals."""
+
+    def __call__(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None: ...
 
 
 class Link:

@@ -10,60 +10,68 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from tpfc.app.kinds import vehicle_kind
 from tpfc.app.mavlink.frames import Origin
-from tpfc.app.mavlink.link import Link
+from tpfc.app.mavlink.link import Announce, Endpoint, Handler
 from tpfc.app.mavlink.telemetry import goal_item, waypoint_goal
 from tpfc.app.scenarios import Scenario, with_overrides
 
 MAX_MISSION_ITEMS = 64  # the goal is one waypoint; longer uploads are refused, not stored
 UPLOAD_TIMEOUT_S = 5.0  # an upload silent this long is abandoned
-MISSION_MESSAGES = frozenset(
-    {"MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_REQUEST_LIST", "MISSION_REQUEST_INT", "MISSION_REQUEST",
-     "MISSION_CLEAR_ALL"}
-)  # fmt: skip
 
 
 @dataclass
 class Upload:
     """A mission upload in progress (the mission protocol sends items one by one, in order)."""
 
-    link: Link
+    link: Endpoint
     count: int
+    touched: float  # when the last item arrived (the clock's seconds)
     next_seq: int = 0
-    touched: float = field(default_factory=time.monotonic)
 
 
 class MissionServer:
-    """The goal and its mission protocol; `armed` says whether changes are allowed now."""
+    """The goal and its mission protocol; `armed` says whether changes are allowed now, `changed`
+    is told when the goal changes (the companion must plan again), `clock` gives monotonic seconds."""
 
     def __init__(
         self,
         sc: Scenario,
         origin: Origin,
-        announce: Callable[..., None],
+        announce: Announce,
         changed: Callable[[], None],
         armed: Callable[[], bool],
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.sc, self.origin, self.announce, self.changed, self.armed = sc, origin, announce, changed, armed
-        self.model = sc.problem.model.name
+        self.clock = clock
+        self.kind = vehicle_kind(sc.problem.model.name)
         self.goal = sc.problem.cost.goal.copy()
         self.upload: Upload | None = None
 
-    def handle(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        getattr(self, f"_on_{msg.get_type().lower()}")(link, msg)
+    def handlers(self) -> dict[str, Handler]:
+        """The messages this server answers, for the vehicle's router."""
+        return {
+            "MISSION_COUNT": self._on_mission_count,
+            "MISSION_ITEM_INT": self._on_mission_item_int,
+            "MISSION_REQUEST_LIST": self._on_mission_request_list,
+            "MISSION_REQUEST_INT": self._on_mission_request_int,
+            "MISSION_REQUEST": self._on_mission_request_int,  # MAVLink 1 GCSes ask so; answered INT
+            "MISSION_CLEAR_ALL": self._on_mission_clear_all,
+        }
 
-    def _mission_ack(self, link: Link, msg: mavlink.MAVLink_message, result: int) -> None:
+    def _mission_ack(self, link: Endpoint, msg: mavlink.MAVLink_message, result: int) -> None:
         kind = getattr(msg, "mission_type", mavlink.MAV_MISSION_TYPE_MISSION)
         link.send(
             mavlink.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(), result, kind)
         )
 
-    def _on_mission_count(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+    def _on_mission_count(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
         if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_UNSUPPORTED)
         if self.armed():
@@ -73,17 +81,17 @@ class MissionServer:
             return self._on_mission_clear_all(link, msg)
         if msg.count > MAX_MISSION_ITEMS:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_NO_SPACE)
-        self.upload = Upload(link, msg.count)
+        self.upload = Upload(link, msg.count, self.clock())
         self._request_item(link, msg, 0)
 
-    def _request_item(self, link: Link, msg: mavlink.MAVLink_message, seq: int) -> None:
+    def _request_item(self, link: Endpoint, msg: mavlink.MAVLink_message, seq: int) -> None:
         link.send(
             mavlink.MAVLink_mission_request_int_message(msg.get_srcSystem(), msg.get_srcComponent(), seq, 0)
         )
 
-    def _on_mission_item_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+    def _on_mission_item_int(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
         """Items in order, as the mission protocol has them; the last one is the goal."""
-        up, now = self.upload, time.monotonic()
+        up, now = self.upload, self.clock()
         if up is None or up.link is not link:
             return  # not part of an upload in progress (another link's stays untouched)
         if now - up.touched > UPLOAD_TIMEOUT_S or msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
@@ -107,27 +115,24 @@ class MissionServer:
         self.goal = goal
         self.changed()
         self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
-        self.announce(f"goal set: {', '.join(f'{v:.2f}' for v in goal[: self._point_dims()])}")
-
-    def _point_dims(self) -> int:
-        return 3 if self.model == "quadrotor" else 2
+        self.announce(f"goal set: {', '.join(f'{v:.2f}' for v in goal[: self.kind.position_dims])}")
 
     def _goal_of(self, item: mavlink.MAVLink_message) -> np.ndarray:
         """The goal of an uploaded waypoint, as the vehicle will serve it back: the companion
         decodes that item with the same origin, so both ends hold the very same goal."""
         base = self.sc.problem.cost.goal
-        uploaded = waypoint_goal(base, self.model, item, self.origin)
-        goal = waypoint_goal(base, self.model, self._served_item(uploaded), self.origin)
+        uploaded = waypoint_goal(base, self.kind, item, self.origin)
+        goal = waypoint_goal(base, self.kind, self._served_item(uploaded), self.origin)
         with_overrides(self.sc, goal=goal)  # raises ScenarioError if the goal lies inside an obstacle
         return goal
 
     def _served_item(self, goal: np.ndarray) -> mavlink.MAVLink_message:
-        d = self._point_dims()
+        d = self.kind.position_dims
         enu = np.zeros(3)
         enu[:d] = goal[:d]
-        return goal_item(enu, float(goal[5 if self.model == "quadrotor" else 2]), self.origin)
+        return goal_item(enu, float(goal[self.kind.yaw_index]), self.origin)
 
-    def _on_mission_request_list(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+    def _on_mission_request_list(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
         count = 1 if msg.mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
         link.send(
             mavlink.MAVLink_mission_count_message(
@@ -135,7 +140,7 @@ class MissionServer:
             )
         )
 
-    def _on_mission_request_int(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+    def _on_mission_request_int(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
         if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_UNSUPPORTED)
         if msg.seq != 0:
@@ -144,9 +149,7 @@ class MissionServer:
         item.target_system, item.target_component = msg.get_srcSystem(), msg.get_srcComponent()
         link.send(item)
 
-    _on_mission_request = _on_mission_request_int  # MAVLink 1 GCSes ask this way; the answer is INT
-
-    def _on_mission_clear_all(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+    def _on_mission_clear_all(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
         if msg.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:  # no fence or rally points to clear
             return self._mission_ack(link, msg, mavlink.MAV_MISSION_ACCEPTED)
         if self.armed():

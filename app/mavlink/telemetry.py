@@ -16,6 +16,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 from scipy.spatial.transform import Rotation
 
+from tpfc.app.kinds import VehicleKind
 from tpfc.app.mavlink.frames import Origin, Pose, yaw_enu_to_ned
 
 STATE_ARRAY = "tpfc_x"
@@ -116,6 +117,11 @@ def actuator_output_status(s: Snapshot) -> mavlink.MAVLink_message:
     )
 
 
+def gps_global_origin(s: Snapshot) -> mavlink.MAVLink_message:
+    """Where the local frame sits on the globe: the companion places the goal's waypoint by it."""
+    return mavlink.MAVLink_gps_global_origin_message(*s.origin.to_ints(), s.time_usec)
+
+
 Builder = Callable[[Snapshot], mavlink.MAVLink_message]
 
 # message id → (builder, default rate in Hz of simulation time; 0: only on request)
@@ -169,16 +175,18 @@ def item_to_enu(item: mavlink.MAVLink_message, origin: Origin) -> tuple[np.ndarr
     return enu, yaw
 
 
-def waypoint_goal(goal: np.ndarray, model: str, item: mavlink.MAVLink_message, origin: Origin) -> np.ndarray:
+def waypoint_goal(
+    goal: np.ndarray, kind: VehicleKind, item: mavlink.MAVLink_message, origin: Origin
+) -> np.ndarray:
     """The model goal a waypoint asks for: its position (and heading if given), the rest of `goal`
     unchanged (velocities, steering and trailer angles come from the scenario); within
     GOAL_SNAP_M of the scenario's goal, exactly that goal."""
     enu, yaw = item_to_enu(item, origin)
     out = np.array(goal, dtype=float)
-    d = 3 if model == "quadrotor" else 2
+    d = kind.position_dims
     out[:d] = enu[:d]
     if yaw is not None:
-        out[5 if model == "quadrotor" else 2] = yaw
+        out[kind.yaw_index] = yaw
     # a waypoint carries 1e-7° (≈ 1 cm) and a float32 heading: that close, the scenario's own goal
     tolerance = np.full(len(out), 1e-6)
     tolerance[:d] = GOAL_SNAP_M

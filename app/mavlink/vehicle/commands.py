@@ -1,0 +1,127 @@
+"""The command protocol: COMMAND_LONG → COMMAND_ACK, COMMAND_INT refused, MAVLink FTP answered NAK.
+
+Each command id has one handler returning its MAV_RESULT; the airborne kinds add NAV_TAKEOFF
+(= arm: the plan lifts off) and NAV_LAND. A parameter that is not finite, or not the whole
+number a command needs, is DENIED; an unknown command UNSUPPORTED.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from tpfc.app.kinds import VehicleKind
+from tpfc.app.mavlink.link import Endpoint, Handler
+from tpfc.app.mavlink.vehicle.streams import TelemetryScheduler
+
+FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 129, 7
+
+
+def whole(value: float, upper: int) -> int | None:
+    """A command parameter that must be a whole number in [0, upper]; None if it is not."""
+    if not np.isfinite(value) or value < 0 or value > upper or value != int(value):
+        return None
+    return int(value)
+
+
+class Autopilot(Protocol):
+    """What commands may ask of the vehicle; each returns a MAV_RESULT."""
+
+    def arm(self) -> int: ...
+
+    def disarm(self, why: str) -> int: ...
+
+    def land(self) -> int: ...
+
+    def heartbeat(self) -> None: ...
+
+
+Command = Callable[[Endpoint, mavlink.MAVLink_message], int]
+
+
+class CommandHandler:
+    """Answers every COMMAND_LONG with one COMMAND_ACK; keeps the custom mode DO_SET_MODE set."""
+
+    def __init__(self, kind: VehicleKind, autopilot: Autopilot, streams: TelemetryScheduler) -> None:
+        self.autopilot, self.streams = autopilot, streams
+        self.custom_mode = 0
+        self.commands: dict[int, Command] = {
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM: self._arm_disarm,
+            mavlink.MAV_CMD_DO_SET_MODE: self._set_mode,
+            mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_message_interval,
+            mavlink.MAV_CMD_REQUEST_MESSAGE: self._request_message,
+        }
+        if kind.airborne:
+            self.commands[mavlink.MAV_CMD_NAV_TAKEOFF] = lambda link, msg: autopilot.arm()
+            self.commands[mavlink.MAV_CMD_NAV_LAND] = lambda link, msg: autopilot.land()
+
+    def handlers(self) -> dict[str, Handler]:
+        return {
+            "COMMAND_LONG": self._on_command_long,
+            "COMMAND_INT": self._on_command_int,
+            "FILE_TRANSFER_PROTOCOL": self._on_file_transfer_protocol,
+        }
+
+    def _ack(self, link: Endpoint, msg: mavlink.MAVLink_message, result: int) -> None:
+        link.send(
+            mavlink.MAVLink_command_ack_message(
+                msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+            )
+        )
+
+    def _on_command_long(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
+        command = self.commands.get(msg.command)
+        self._ack(link, msg, mavlink.MAV_RESULT_UNSUPPORTED if command is None else command(link, msg))
+
+    def _on_command_int(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
+        self._ack(link, msg, mavlink.MAV_RESULT_UNSUPPORTED)  # this vehicle takes COMMAND_LONG
+
+    def _arm_disarm(self, link: Endpoint, msg: mavlink.MAVLink_message) -> int:
+        arm = whole(msg.param1, 1)
+        if arm is None:
+            return mavlink.MAV_RESULT_DENIED
+        return self.autopilot.arm() if arm else self.autopilot.disarm("disarmed by command")
+
+    def _set_mode(self, link: Endpoint, msg: mavlink.MAVLink_message) -> int:
+        mode = whole(msg.param2, 0xFFFFFFFF)
+        if mode is None:
+            return mavlink.MAV_RESULT_DENIED
+        self.custom_mode = mode  # recorded and shown in HEARTBEAT; the vehicle has one way to fly
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def _set_message_interval(self, link: Endpoint, msg: mavlink.MAVLink_message) -> int:
+        return self.streams.set_interval(whole(msg.param1, 0xFFFFFF), msg.param2)
+
+    def _request_message(self, link: Endpoint, msg: mavlink.MAVLink_message) -> int:
+        mid = whole(msg.param1, 0xFFFFFF)
+        if mid == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
+            self.autopilot.heartbeat()
+            return mavlink.MAV_RESULT_ACCEPTED
+        reply = self.streams.request(mid)
+        if reply is None:
+            return mavlink.MAV_RESULT_UNSUPPORTED
+        link.send(reply)
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def _on_file_transfer_protocol(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
+        """No MAVLink FTP here: a NAK (UnknownCommand) at once, so a GCS that tries FTP first for
+        the parameters (MAVProxy) falls back to PARAM_REQUEST_LIST without waiting out timeouts."""
+        req = bytes(msg.payload)
+        seq = (int.from_bytes(req[0:2], "little") + 1) & 0xFFFF
+        reply = bytearray(251)
+        reply[0:2], reply[2], reply[3], reply[4], reply[5] = (
+            seq.to_bytes(2, "little"),
+            req[2],
+            FTP_NAK,
+            1,
+            req[3],
+        )
+        reply[12] = FTP_ERR_UNKNOWN_COMMAND
+        link.send(
+            mavlink.MAVLink_file_transfer_protocol_message(
+                0, msg.get_srcSystem(), msg.get_srcComponent(), list(reply)
+            )
+        )

@@ -1,0 +1,287 @@
+"""The vehicle: its PhysicsPlant and MAVLink services, composed, and the loop that serves them.
+
+One thread, one `select` loop over two links (the ground station's and the companion's). What a
+link hears goes through the router to the services (parameters, commands, mission, pre-arm
+check, controls); the arming machine says when to step the world, send the state or take over.
+"""
+
+from __future__ import annotations
+
+import select
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from tpfc.app.experiments.physics_plant import physics_specs
+from tpfc.app.kinds import vehicle_kind
+from tpfc.app.mavlink.failsafe import LANDED_Z_M, hover_land_control, stop_control
+from tpfc.app.mavlink.frames import Origin, model_pose
+from tpfc.app.mavlink.link import VEHICLE_ID, Announcer, Endpoint, Link
+from tpfc.app.mavlink.mission import MissionServer
+from tpfc.app.mavlink.params import Params
+from tpfc.app.mavlink.telemetry import Snapshot, state_array
+from tpfc.app.mavlink.vehicle.arming import Arming, Cause, Clock, Do
+from tpfc.app.mavlink.vehicle.commands import CommandHandler
+from tpfc.app.mavlink.vehicle.offboard import ControlInput
+from tpfc.app.mavlink.vehicle.param_server import ParamServer
+from tpfc.app.mavlink.vehicle.prearm import PrearmCheck
+from tpfc.app.mavlink.vehicle.recorder import EpisodeRecorder
+from tpfc.app.mavlink.vehicle.router import Router
+from tpfc.app.mavlink.vehicle.streams import TelemetryScheduler, heartbeat
+from tpfc.app.scenarios import Scenario, with_overrides
+from tpfc.physics.plant import PhysicsPlant
+from tpfc.physics.vehicles import Quadrotor
+
+SYSTEM, COMPONENT = VEHICLE_ID
+DISARMED_TICK_S = 0.05  # disarmed, telemetry runs on the wall clock at this resolution
+SIGNATURE_DROPS = ("unsigned", "bad_signature", "replayed")
+PARSE_DROPS = ("malformed", "truncated")
+
+
+@dataclass
+class SimOptions:
+    lockstep: bool = False
+    speed: float | None = None  # lockstep no faster than this × real time (None: as fast as it goes)
+    eps: float = 0.0
+    friction: float = 0.9
+    seed: int = 0
+    timeout: float = 3.0
+    origin: Origin = field(default_factory=Origin)
+    episodes: int | None = None  # stop after this many; None: serve until interrupted
+    out: Path = Path("out/sim")
+    quiet: bool = False
+
+
+class Vehicle:
+    """The simulated vehicle behind its MAVLink links (`clock`: monotonic seconds, for tests)."""
+
+    def __init__(
+        self, sc: Scenario, gcs: Link | None, companion: Link, opts: SimOptions, clock: Clock = time.monotonic
+    ) -> None:
+        self.sc, self.opts, self.clock = sc, opts, clock
+        self.links = [link for link in (gcs, companion) if link is not None]
+        self.companion = companion
+        self.kind = vehicle_kind(sc.problem.model.name)
+        self.params = Params(sc, opts.eps, opts.friction, opts.seed, opts.timeout)
+        self.origin = Origin.from_ints(*opts.origin.to_ints())  # exactly what GPS_GLOBAL_ORIGIN says
+        self.nu, self.dt = sc.problem.model.nu, sc.problem.model.dt
+        self.started, self.next_heartbeat = clock(), 0.0
+        self.announce = Announcer(self._broadcast, "tpfc sim", opts.quiet)
+        self.clock_us = 0  # simulation time, continuing across episodes
+        self.plant = self._build_plant(sc)
+        self.x = self.x_prev = self.plant.reset([opts.seed, 0])
+        self.applied = np.zeros(self.nu)
+
+        def armed() -> bool:
+            return self.arming.armed
+
+        self.arming = Arming(
+            clock,
+            dt=self.dt,
+            nu=self.nu,
+            airborne=self.kind.airborne,
+            lockstep=opts.lockstep,
+            speed=opts.speed,
+            timeout=lambda: self.params["FS_TIMEOUT"],
+        )
+        self.prearm = PrearmCheck(companion, clock)
+        self.streams = TelemetryScheduler(self._snapshot)
+        self.commands = CommandHandler(self.kind, self, self.streams)
+        self.mission = MissionServer(sc, self.origin, self.announce, self.prearm.reconfigured, armed, clock)
+        named: dict[str, Endpoint] = {"gcs": gcs} if gcs is not None else {}
+        named["companion"] = companion
+        self.recorder = EpisodeRecorder(sc.name, opts.out, opts.lockstep, self.params, named, clock)
+        services = (
+            ParamServer(self.params, armed, self.announce, self._broadcast, self.prearm.reconfigured),
+            self.commands,
+            self.mission,
+            self.prearm,
+            ControlInput(companion, self.params, self.arming, self.recorder, self._step),
+        )
+        self.router = Router(VEHICLE_ID, self.links, [s.handlers() for s in services], self.announce.log)
+
+    # --- the loop -------------------------------------------------------------------------
+
+    def run(self) -> None:
+        """Serve until `opts.episodes` episodes have ended (or forever); Ctrl-C keeps the episode."""
+        try:
+            while self.opts.episodes is None or self.recorder.done < self.opts.episodes:
+                now = self.clock()
+                due = self.arming.deadline() if self.arming.armed else now + DISARMED_TICK_S
+                ready, _, _ = select.select(
+                    self.links, [], [], max(0.0, min(self.next_heartbeat, due, now + 0.5) - now)
+                )
+                for link in ready:
+                    for msg in link.receive():
+                        self.router.route(link, msg)
+                self.tick()
+        except KeyboardInterrupt:
+            if self.recorder.current is not None:
+                self._end_episode("interrupted")
+            raise
+        finally:
+            self.plant.close()
+
+    def tick(self) -> None:
+        """Whatever is due now: the heartbeat, telemetry, a step, the state, the failsafe."""
+        now = self.clock()
+        if now >= self.next_heartbeat:
+            self.heartbeat()
+            self.next_heartbeat = now + 1.0
+        if not self.arming.armed:
+            self._telemetry(now - self.started)
+            return
+        do = self.arming.tick()
+        if do is Do.FAILSAFE:
+            self._took_over()
+        elif do is Do.SEND_STATE:
+            self._send_state()
+        elif do is Do.CONTROL:
+            self._step(self.arming.latest_u)
+        elif do is not Do.WAIT:
+            failsafe = self.arming.in_failsafe
+            self._step(self._hold(do))
+            if failsafe and self.arming.armed:
+                self._failsafe_progress()
+
+    # --- outgoing -------------------------------------------------------------------------
+
+    def _broadcast(self, msg: mavlink.MAVLink_message) -> None:
+        for link in self.links:
+            link.send(msg)
+
+    def heartbeat(self) -> None:
+        """HEARTBEAT and the configuration revision the companion must plan for, to both links."""
+        self._broadcast(heartbeat(self.kind.mav_type, self.arming.state, self.commands.custom_mode))
+        boot_ms = int((self.clock() - self.started) * 1000) & 0xFFFFFFFF
+        self._broadcast(mavlink.MAVLink_named_value_int_message(boot_ms, b"CFG_REV", self.prearm.cfg_rev))
+
+    def _snapshot(self) -> Snapshot:
+        vehicle = self.plant.vehicle
+        return Snapshot(
+            time_usec=self.clock_us,
+            step=self.recorder.steps,
+            x=self.x,
+            pose=model_pose(self.kind.name, self.x, self.x_prev, self.dt),
+            applied=self.applied,
+            rotor_speeds=np.asarray(vehicle.speeds) if isinstance(vehicle, Quadrotor) else None,
+            origin=self.origin,
+            sensors_ok=bool(np.all(np.isfinite(self.x))),
+            refused=sum(lk.dropped[r] for lk in self.links for r in SIGNATURE_DROPS),
+            malformed=sum(lk.dropped[r] for lk in self.links for r in PARSE_DROPS),
+        )
+
+    def _telemetry(self, clock: float) -> None:
+        for msg in self.streams.due(clock):
+            self._broadcast(msg)
+
+    def _send_state(self) -> None:
+        """The model state for the companion: in lockstep the vehicle now waits for its control."""
+        self._broadcast(state_array(self._snapshot()))
+        self.arming.state_sent(self.clock_us)
+
+    # --- episodes -------------------------------------------------------------------------
+
+    def _build_plant(self, sc: Scenario) -> PhysicsPlant:
+        return PhysicsPlant(*physics_specs(sc, self.params["SIM_FRICTION"]), eps=self.params["TPFC_EPS"])
+
+    def arm(self) -> int:
+        """Reset the world to the start with the current goal and parameters and begin an episode."""
+        if self.arming.armed:
+            return mavlink.MAV_RESULT_ACCEPTED
+        problem = self.prearm.problem()
+        if problem is not None:
+            self.announce(f"arming refused: {problem}", mavlink.MAV_SEVERITY_WARNING)
+            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+        lo, hi = self.params.bounds()
+        sc = with_overrides(self.sc, goal=self.mission.goal, u_lower=lo, u_upper=hi)
+        self.plant.close()
+        self.plant = self._build_plant(sc)
+        self.x = self.x_prev = self.plant.reset([int(self.params["SIM_SEED"]), self.recorder.done])
+        self.applied = np.zeros(self.nu)
+        self.recorder.start(sc, self.x)
+        self.arming.arm()
+        self.streams.restart()
+        self.heartbeat()
+        self.announce("armed")
+        self._telemetry(self.clock_us * 1e-6)
+        self._send_state()
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def disarm(self, why: str) -> int:
+        if self.arming.armed:
+            self.announce(why)
+            self._end_episode(why)
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def land(self) -> int:
+        """NAV_LAND: the failsafe's hover-then-land, on demand."""
+        if not self.arming.armed:
+            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+        if not self.arming.in_failsafe:  # already stopping or landing: nothing more to do
+            self.arming.enter_failsafe("land commanded", Cause.LANDING)
+            self._took_over()
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def _step(self, u: np.ndarray) -> None:
+        """Advance one control period with u, record it, report events, send the next state."""
+        self.x_prev, self.x = self.x, self.plant.step(u)
+        self.applied = self.plant.applied
+        self.clock_us += round(self.dt * 1e6)
+        ep = self.recorder.episode
+        k = self.recorder.step(self.x, self.applied)
+        if ep.collision_step is None and self.plant.collided:
+            ep.collision_step = k
+            self.announce(f"collision at step {k}", mavlink.MAV_SEVERITY_CRITICAL)
+        self._telemetry(self.clock_us * 1e-6)
+        if not np.all(np.isfinite(self.x)):
+            self.announce("state not finite: episode aborted", mavlink.MAV_SEVERITY_CRITICAL)
+            return self._end_episode("diverged")
+        if self.arming.in_failsafe:
+            return
+        pb = ep.scenario.problem
+        if k >= pb.N:
+            dist = float(pb.goal_distance(self.x))
+            if dist < pb.goal_tolerance:
+                self.announce(f"goal reached, {dist:.3f} m off")
+            else:
+                self.announce(f"episode over {dist:.2f} m from goal", mavlink.MAV_SEVERITY_WARNING)
+            return self._end_episode("completed")
+        if self.arming.schedule_state(k):
+            self._send_state()
+
+    def _took_over(self) -> None:
+        """The failsafe (or a commanded landing) has begun: record and announce it."""
+        self.recorder.episode.failsafe_step = self.recorder.steps
+        action = "hover, then land" if self.kind.airborne else "stop"
+        self.announce(
+            f"{self.arming.cause.value}: {self.arming.why}: {action}", mavlink.MAV_SEVERITY_CRITICAL
+        )
+        self.heartbeat()
+
+    def _hold(self, do: Do) -> np.ndarray:
+        """What the vehicle does on its own for a period: stop, or hover (LAND: descending)."""
+        if self.kind.airborne:
+            model = self.recorder.episode.scenario.problem.model
+            u = hover_land_control(self.x, model.params, descend=do is Do.LAND)
+        else:
+            u = stop_control(self.nu)
+        return np.clip(u, *self.params.bounds())
+
+    def _failsafe_progress(self) -> None:
+        """After a failsafe period: once stopped or landed, say so and disarm."""
+        over = self.arming.failsafe_over(landed=self.kind.airborne and self.x[2] < LANDED_Z_M)
+        if over is None:
+            return
+        cause = self.arming.cause
+        self.announce(f"{cause.value}: {over}, disarmed")
+        self._end_episode("failsafe" if cause is Cause.FAILSAFE else "landed on command")
+
+    def _end_episode(self, why: str) -> None:
+        self.arming.disarm()
+        self.streams.restart()  # disarmed telemetry runs on the wall clock again
+        self.heartbeat()
+        self.recorder.finish(why)
