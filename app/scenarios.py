@@ -96,7 +96,7 @@ class ILQGSection(Strict):
 
 
 class ReplanSection(Strict):
-    threshold: Positive = 0.1  # cost fraction, see controllers.tpfc
+    threshold: Positive = 0.1  # cost fraction, see controllers.replanning
     min_interval: Annotated[int, Field(ge=1)] = 5  # steps between two replans of an episode
 
 

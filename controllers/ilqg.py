@@ -31,6 +31,8 @@ TOL_FUN, TOL_GRAD, Z_MIN = 1e-7, 1e-4, 0.0
 
 @dataclass(frozen=True)
 class ILQGResult:
+    """iLQG's converged trajectory x (N+1, n), u (N, m), its feedback K (N, m, n), and how it stopped."""
+
     x: np.ndarray
     u: np.ndarray
     K: np.ndarray
@@ -94,7 +96,10 @@ class ILQG:
             X[:, t + 1] = self.problem.step(X[:, t], U[:, t])
         return X
 
-    def _backward(self, x: np.ndarray, u: np.ndarray, lam: float):
+    def _backward(
+        self, x: np.ndarray, u: np.ndarray, lam: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Feedforward k, gains K and the expected reduction's terms (dV); None if Q_uu ⋡ 0."""
         pb = self.problem
         N, n = x.shape[0] - 1, x.shape[1]
         A, B, Lx, Lxx, Lux, Luu, Lu = self.derivatives.expand(x, u)
@@ -208,6 +213,7 @@ class ILQGPolicy(AffineFeedback):
         """Nothing to compile: the derivative functions are built with the solver."""
 
     def plan(self, x0: np.ndarray) -> None:
+        """iLQG from the guess: its trajectory is the nominal, its last backward pass's K the gains."""
         r = self.solver.solve(x0, self.guess)  # its gains come with its solve: gain_time_s stays 0
         n = self.problem.model.nx
         self._set_nominal(

@@ -42,9 +42,11 @@ class NMPC:
         return planned(self._nominal, self.name)
 
     def build(self) -> None:
+        """Compile the planner's solvers: the cold one for `plan`, the warm one for every step."""
         self.planner.build()
 
     def plan(self, x0: np.ndarray) -> None:
+        """The first solve, from the start state and the guess: what step 0 applies."""
         self.adopt(self.planner.solve(x0, guess=self.guess))
 
     def adopt(self, nominal: Plan) -> None:
@@ -52,6 +54,7 @@ class NMPC:
         self._nominal = nominal
 
     def start(self, episodes: int) -> None:
+        """Every episode warm-starts its first solve from the nominal."""
         self._plans: list[Plan] = [self.nominal] * episodes
         self._solves = OnlineSolves(episodes)
 

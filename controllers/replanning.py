@@ -67,9 +67,11 @@ class Replanning(AffineFeedback, ABC):
         return planned(self._gains, self.name)
 
     def build(self) -> None:
+        """Compile the planner's solvers: the cold one for `plan`, the warm one for replans."""
         self.planner.build()
 
     def plan(self, x0: np.ndarray) -> None:
+        """Solve the nominal from the guess, then its gains."""
         self.adopt(self.planner.solve(x0, guess=self.guess))
 
     def adopt(self, nominal: Plan) -> None:
@@ -80,6 +82,7 @@ class Replanning(AffineFeedback, ABC):
         self._set_nominal(nominal, self._gains.K)
 
     def start(self, episodes: int) -> None:
+        """Every episode on the nominal, with its cost-to-go expansion and no replans yet."""
         super().start(episodes)
         M, g = episodes, self.gains
         self._plans: list[Plan] = [self.nominal] * M

@@ -17,8 +17,11 @@ from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.methods import make_policy, scenario_guess
 from tpfc.app.scenarios import Scenario
 
+HEADLINE = ("nmpc", "tpfc")  # the paper's Table I ratio: NMPC's total time over T-PFC's
+
 
 def bench(sc: Scenario, methods: list[str], runs: int, eps: float, seed: int) -> dict[str, object]:
+    """Time each method on `sc` and print the table; the `bench` JSON of DESIGN.md."""
     pb = sc.problem
     guess = scenario_guess(sc)
     out: dict[str, object] = {"scenario": sc.name, "eps": eps, "runs": runs, "guess_s": guess.time_s}
@@ -57,8 +60,9 @@ def bench(sc: Scenario, methods: list[str], runs: int, eps: float, seed: int) ->
             f"{r['gain_s'] * 1e3:9.2f} {r['online_per_step_s'] * 1e3:15.4f} {r['mc_s']:9.2f} "
             f"{r['cost_mean']:11.6g} {r['replans_mean']:8.2f}"
         )
-    if "nmpc" in rows and "tpfc" in rows:
-        ratio = rows["nmpc"]["total_s"] / rows["tpfc"]["total_s"]
+    slow, fast = HEADLINE
+    if slow in rows and fast in rows:
+        ratio = rows[slow]["total_s"] / rows[fast]["total_s"]
         out["nmpc_over_tpfc_total"] = ratio
         print(f"NMPC / T-PFC total time: {ratio:.1f}x")
     return out

@@ -20,10 +20,12 @@ from tpfc.physics.spec import VehicleSpec, WorldSpec
 
 
 def urdf_path(model: str) -> Path:
+    """The bundled URDF of a model (generated from the model's parameters, see assets/urdf)."""
     return Path(str(resources.files("tpfc.assets") / "urdf" / f"{model}.urdf"))
 
 
 def physics_specs(sc: Scenario, friction: float | None = None) -> tuple[VehicleSpec, WorldSpec]:
+    """The vehicle and world `physics/` builds for a scenario (friction: the world's default μ if None)."""
     pb = sc.problem
     vehicle = VehicleSpec(
         kind=pb.model.name,

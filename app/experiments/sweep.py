@@ -33,6 +33,8 @@ BATCH = 10  # episodes per unit for the vectorised methods (a method that solves
 
 @dataclass(frozen=True)
 class Unit:
+    """One piece of work: a few episodes of one method at one noise level."""
+
     scenario: str  # name or path, as given on the command line
     method: str
     eps: float
@@ -67,6 +69,7 @@ def parse_grid(text: str) -> list[float]:
 def plan_units(
     store: Store, scenario: str, name: str, methods: list[str], grid: list[float], runs: int, seed: int
 ) -> list[Unit]:
+    """The units of the episodes not yet in the store."""
     units = []
     for method in methods:
         for eps in grid:

@@ -76,6 +76,7 @@ def fingerprint(
 
 
 def write_figures(store: Store, sc: Scenario, out: Path) -> list[Path]:
+    """Every figure of the module docstring for the scenario's stored sweep; the files written."""
     name, written = sc.name, []
     data = _per_method(store, name)
     nominal_cost = {m: nom[0] for m in data if (nom := store.nominal(name, m)) is not None}
