@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from tpfc.app.jsonio import write_json
-from tpfc.app.method_names import METHODS
+from tpfc.app.methods import METHODS
 
 # Commands import what they use when they run: `tpfc control` must print its port at once.
 
@@ -151,7 +151,8 @@ def cmd_sim(args: argparse.Namespace) -> None:
         raise ValueError(f"--speed must be positive, got {args.speed}")
     sc = load_scenario(args.scenario)
     key = _signing_key(args.signing_key)
-    addresses = [None if args.gcs == "none" else parse_address(args.gcs), parse_address(args.companion)]
+    gcs_address = None if args.gcs == "none" else parse_address(args.gcs)
+    companion_address = parse_address(args.companion)
     opts = SimOptions(
         lockstep=args.lockstep,
         speed=args.speed,
@@ -164,10 +165,8 @@ def cmd_sim(args: argparse.Namespace) -> None:
         out=args.out,
     )
     tlog = Tlog(args.out / "vehicle.tlog")
-    gcs, companion = (
-        None if a is None else Link(a, SYSTEM, COMPONENT, key, tlog, link_id=i)
-        for i, a in enumerate(addresses)
-    )
+    gcs = None if gcs_address is None else Link(gcs_address, SYSTEM, COMPONENT, key, tlog, link_id=0)
+    companion = Link(companion_address, SYSTEM, COMPONENT, key, tlog, link_id=1)
     print(
         f"tpfc sim: {sc.name} ({sc.problem.model.name}), GCS {args.gcs}, companion {args.companion}, "
         f"{'lockstep' if args.lockstep else 'real time'}, signing {'on' if key else 'off'}, log {args.out}",

@@ -98,7 +98,7 @@ class TPFCWorldEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             "collided": bool(self._plant.collided),
         }
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
         vehicle = self._plant.vehicle

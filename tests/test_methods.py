@@ -29,9 +29,8 @@ def test_an_unknown_method_is_refused_with_the_known_names() -> None:
         make_policy(scenario("car-paper"), "lqg", Guess(np.zeros(1), np.zeros(1), 0.0))
 
 
-@pytest.mark.parametrize("module", ["tpfc.app.methods", "tpfc.app.method_names"])
-def test_importing_the_method_names_loads_no_solver(module: str) -> None:
+def test_importing_the_method_names_loads_no_solver() -> None:
     """`tpfc control` parses its arguments, and prints its port, before any solver loads."""
-    code = f"import sys; from {module} import METHODS; assert METHODS; print('casadi' in sys.modules)"
+    code = "import sys; from tpfc.app.methods import METHODS; assert METHODS; print('casadi' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -124,8 +124,11 @@ def run_linked_episode(
 
 def _listening_port(companion: subprocess.Popen[str], log: Path, wait_s: float = 60.0) -> str:
     """The port the companion prints once its link is bound."""
-    ready, _, _ = select.select([companion.stdout], [], [], wait_s)
-    line = companion.stdout.readline() if ready and companion.stdout else ""
+    out = companion.stdout
+    if out is None:
+        raise LinkedRunError("the companion was started without a pipe for its port")
+    ready, _, _ = select.select([out], [], [], wait_s)
+    line = out.readline() if ready else ""
     if not line.startswith(LISTENING):
         companion.kill()
         companion.wait()
