@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import functools
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -29,3 +32,11 @@ def planned(name: str, method: str = "tpfc") -> Replanning:
 @pytest.fixture(scope="session")
 def car_paper() -> Replanning:
     return planned("car-paper")
+
+
+def python(code: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    """Run `python -c code` in a fresh interpreter from `cwd` (outside the checkout: only what is
+    installed is importable)."""
+    return subprocess.run(
+        [sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, timeout=timeout
+    )

@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import gymnasium
 import numpy as np
 import pytest
-from conftest import planned
+from conftest import planned, python
 from gymnasium.utils.env_checker import check_env
 
 import tpfc  # noqa: F401 - registers the ids
@@ -22,18 +19,14 @@ def test_make_without_importing_the_project_passes_the_checker(tmp_path) -> None
         "env = gymnasium.make('tpfc:tpfc/Car-v0'); check_env(env.unwrapped); "
         "print(env.spec.id, env.observation_space.shape, env.action_space.shape)"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120
-    )
+    out = python(code, tmp_path, 120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split()[0] == "tpfc/Car-v0"
     code = (
         "import tpfc, gymnasium; gymnasium.register_envs(tpfc); "
         "print(gymnasium.make('tpfc/Quadrotor-v0').spec.id)"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120
-    )
+    out = python(code, tmp_path, 120)
     assert out.stdout.strip() == "tpfc/Quadrotor-v0", out.stderr
 
 

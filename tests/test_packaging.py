@@ -9,6 +9,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from conftest import python
 
 ROOT = Path(__file__).resolve().parents[1]
 TOP = ("app", "controllers", "physics", "assets")
@@ -31,9 +32,9 @@ def test_tpfc_imports_and_the_generic_names_do_not(tmp_path: Path) -> None:
         "print([n for n in ('app', 'controllers', 'physics', 'assets') if u.find_spec(n) is not None]); "
         "print('casadi' in sys.modules)"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120, check=True
-    ).stdout.splitlines()
+    run = python(code, tmp_path)
+    assert run.returncode == 0, run.stderr
+    out = run.stdout.splitlines()
     assert Path(out[0]).resolve() == ROOT / "__init__.py"
     assert out[1] == "[]"  # outside the checkout, `import app` finds nothing of this project
     assert out[2] == "True"  # the sub-packages really loaded (gains import casadi)
@@ -45,9 +46,7 @@ def test_the_api_loads_lazily(tmp_path: Path) -> None:
         "import sys, tpfc; assert not {'casadi', 'pybullet'} & set(sys.modules), sorted(sys.modules); "
         "tpfc.load_scenario; print('ok')"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=60
-    )
+    out = python(code, tmp_path, 60)
     assert out.stdout.strip() == "ok", out.stderr
 
 

@@ -12,9 +12,9 @@ import select
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from tpfc.app.episode_run import EpisodeRun
@@ -28,13 +28,6 @@ class LinkedRunError(RuntimeError):
     """A process of the linked run failed; the message carries its last words."""
 
 
-@dataclass(frozen=True)
-class LinkedRun:
-    vehicle: dict[str, Any]  # the vehicle's episode record (JSON)
-    companion: dict[str, Any]  # the companion's
-    wall_time_s: float
-
-
 def _cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "tpfc.app.cli", *args]
 
@@ -42,56 +35,6 @@ def _cli(*args: str) -> list[str]:
 def _tail(proc: subprocess.Popen[str], log: Path) -> str:
     lines = [ln for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
     return lines[-1] if lines else f"exit status {proc.returncode}"
-
-
-def run_linked(
-    scenario: str,
-    method: str,
-    eps: float,
-    seed: int,
-    out: Path,
-    gcs: str,
-    lockstep: bool = True,
-    key: Path | None = None,
-    timeout_s: float = 900.0,
-) -> LinkedRun:
-    """Run one episode as vehicle + companion processes; raise LinkedRunError if either fails.
-
-    Both are watched together: when one exits with an error, or one finishes and the other has
-    not within GRACE_S, the other is stopped and the error names the one to blame."""
-    out.mkdir(parents=True, exist_ok=True)
-    for old in (*out.glob("episode-*.json"), *out.glob("companion-*.json")):
-        old.unlink()
-    signing = ["--signing-key", str(key)] if key is not None else []
-    start = time.monotonic()
-    logs = {"companion": out / "companion.log", "vehicle": out / "vehicle.log"}
-    procs: dict[str, subprocess.Popen[str]] = {}
-    try:
-        with logs["companion"].open("w") as err:
-            procs["companion"] = subprocess.Popen(
-                _cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario, "--method", method,
-                     "--arm", "--episodes", "1", "--out", str(out), *signing),
-                stdout=subprocess.PIPE, stderr=err, text=True,
-            )  # fmt: skip
-        port = _listening_port(procs["companion"], logs["companion"])
-        with logs["vehicle"].open("w") as err:
-            procs["vehicle"] = subprocess.Popen(
-                _cli("sim", scenario, "--companion", f"udpout:127.0.0.1:{port}", "--gcs", gcs,
-                     "--eps", str(eps), "--seed", str(seed), "--episodes", "1", "--out", str(out),
-                     *(["--lockstep"] if lockstep else []), *signing),
-                stdout=subprocess.DEVNULL, stderr=err, text=True,
-            )  # fmt: skip
-        _watch(procs, logs, timeout_s)
-    finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.kill()
-            proc.wait()
-            if proc.stdout is not None:
-                proc.stdout.close()
-    vehicle_record = json.loads((out / "episode-000.json").read_text())
-    companion_record = json.loads((out / "companion-000.json").read_text())
-    return LinkedRun(vehicle_record, companion_record, time.monotonic() - start)
 
 
 def run_linked_episode(
@@ -103,23 +46,68 @@ def run_linked_episode(
     gcs: str,
     lockstep: bool = True,
     key: Path | None = None,
+    timeout_s: float = 900.0,
 ) -> EpisodeRun:
-    """`tpfc run` over MAVLink: the episode of `run_linked`, scored as the runner scores its own."""
+    """One episode as vehicle + companion processes, scored as the runner scores its own;
+    LinkedRunError if either process fails or the episode ends early."""
     import numpy as np
 
     from tpfc.app.episode_run import EpisodeRun, LinkStats, NominalPath
     from tpfc.app.experiments.runner import evaluate
 
-    run = run_linked(str(sc.path), method, eps, seed, out, gcs, lockstep, key)
-    v, c = run.vehicle, run.companion
+    out.mkdir(parents=True, exist_ok=True)
+    for old in (*out.glob("episode-*.json"), *out.glob("companion-*.json")):
+        old.unlink()
+    signing = ["--signing-key", str(key)] if key is not None else []
+    scenario = str(sc.path)
+    companion = _cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario, "--method", method,
+                     "--arm", "--episodes", "1", "--out", str(out), *signing)  # fmt: skip
+
+    def vehicle(port: str) -> list[str]:
+        return _cli("sim", scenario, "--companion", f"udpout:127.0.0.1:{port}", "--gcs", gcs,
+                    "--eps", str(eps), "--seed", str(seed), "--episodes", "1", "--out", str(out),
+                    *(["--lockstep"] if lockstep else []), *signing)  # fmt: skip
+
+    wall = _run_pair(companion, vehicle, out, timeout_s)
+    v = json.loads((out / "episode-000.json").read_text())
+    c = json.loads((out / "companion-000.json").read_text())
     if v["end"] != "completed":
         raise LinkedRunError(f"the episode ended early ({v['end']}) at step {v['steps']}; see {out}")
-    X, U = np.array(v["x"])[None], np.array(v["u"])[None]
+    X, U = np.array(v["x"], dtype=float)[None], np.array(v["u"], dtype=float)[None]
     collided = np.array([v["collision_step"] is not None])
     batch = evaluate(sc.problem, X, U, collided, np.array([c["replans"]]), [0], float(c["online_s"]))
     nominal = NominalPath(np.array(c["nominal_x"]), np.array(c["nominal_u"]), float(c["nominal_cost"]))
     stats = LinkStats(v["latency_median_s"], v["latency_p99_s"], v["dropped"], v["lockstep"])
-    return EpisodeRun(sc, method, "physics", "mavlink", eps, seed, batch, nominal, run.wall_time_s, stats)
+    return EpisodeRun(sc, method, "physics", "mavlink", eps, seed, batch, nominal, wall, stats)
+
+
+def _run_pair(
+    companion: list[str], vehicle: Callable[[str], list[str]], out: Path, timeout_s: float
+) -> float:
+    """Start the companion, then the vehicle on the port it prints; wait for both; the wall time.
+
+    Both are watched together: when one exits with an error, or one finishes and the other has
+    not within GRACE_S, the other is stopped and the error names the one to blame."""
+    start = time.monotonic()
+    logs = {"companion": out / "companion.log", "vehicle": out / "vehicle.log"}
+    procs: dict[str, subprocess.Popen[str]] = {}
+    try:
+        with logs["companion"].open("w") as err:
+            procs["companion"] = subprocess.Popen(companion, stdout=subprocess.PIPE, stderr=err, text=True)
+        port = _listening_port(procs["companion"], logs["companion"])
+        with logs["vehicle"].open("w") as err:
+            procs["vehicle"] = subprocess.Popen(
+                vehicle(port), stdout=subprocess.DEVNULL, stderr=err, text=True
+            )
+        _watch(procs, logs, timeout_s)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+            if proc.stdout is not None:
+                proc.stdout.close()
+    return time.monotonic() - start
 
 
 def _listening_port(companion: subprocess.Popen[str], log: Path, wait_s: float = 60.0) -> str:
