@@ -17,7 +17,8 @@ from pathlib import Path
 from tpfc.app.episode_run import EpisodeRun, NominalPath
 from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import Episodes, run_episodes, summarize
-from tpfc.app.methods import Guess, make_policy, scenario_guess
+from tpfc.app.guessing import Guess, scenario_guess
+from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import Scenario, load_scenario
 from tpfc.controllers.gains import GainComputer, Gains, Variant
 from tpfc.controllers.planner import Plan, Planner

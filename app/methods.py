@@ -1,12 +1,11 @@
 """The control methods of the command line: one registry, method name → how to build its policy.
 
 Light to import: argument parsing lists `METHODS` before any solver loads (`tpfc control` prints
-its port first), so nothing here imports CasADi until a factory or `scenario_guess` runs.
+its port first), so nothing here imports CasADi until a factory runs.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
@@ -15,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from tpfc.app.guessing import Guess
     from tpfc.app.scenarios import Scenario
     from tpfc.controllers.gains import Variant
     from tpfc.controllers.policy import Policy
@@ -82,40 +82,6 @@ def find_method(name: str) -> Method:
         return REGISTRY[name]
     except KeyError:
         raise ValueError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}") from None
-
-
-@dataclass(frozen=True)
-class Guess:
-    """The planner's starting point for a scenario, and how long it took to make."""
-
-    x: np.ndarray
-    u: np.ndarray
-    time_s: float
-
-
-def scenario_guess(scenario: Scenario) -> Guess:
-    """The scenario's RRT guess; with `[guess] starts = K`, the one of seeds seed … seed+K−1 from
-    which Ipopt reaches the lowest cost (an RRT branch can wind a loop that Ipopt keeps)."""
-    from tpfc.controllers.guess import initial_guess
-    from tpfc.controllers.planner import Planner, PlanningError
-
-    start = time.perf_counter()
-    g, pb = scenario.spec.guess, scenario.problem
-    candidates = [
-        initial_guess(pb, seed, g.max_barrier, g.max_nodes, g.reverse)
-        for seed in range(g.seed, g.seed + g.starts)
-    ]
-    if len(candidates) > 1:
-        planner = Planner(pb)
-        costs = []
-        for c in candidates:
-            try:
-                costs.append(planner.solve(pb.x0, guess=c).cost)
-            except PlanningError:
-                costs.append(np.inf)
-        candidates = [candidates[int(np.argmin(costs))]]
-    x, u = candidates[0]
-    return Guess(x, u, time.perf_counter() - start)
 
 
 def make_policy(scenario: Scenario, method: str, guess: Guess) -> Policy:

@@ -20,7 +20,8 @@ from pathlib import Path
 
 from tpfc.app.experiments.physics_plant import SinglePhysics
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.guessing import scenario_guess
+from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import load_scenario
 
 

@@ -11,7 +11,8 @@ import argparse
 import time
 
 from tpfc.app.experiments.physics_plant import physics_specs
-from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.guessing import scenario_guess
+from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import load_scenario
 from tpfc.physics.plant import PhysicsPlant
 

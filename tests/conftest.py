@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.guessing import scenario_guess
+from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import Scenario, load_scenario
 from tpfc.controllers.replanning import Replanning
 

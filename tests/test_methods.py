@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import scenario
-from tpfc.app.methods import METHODS, REGISTRY, Guess, make_policy
+from tpfc.app.guessing import Guess
+from tpfc.app.methods import METHODS, REGISTRY, make_policy
 
 
 def test_the_names_are_the_registrys_and_each_factory_builds_the_policy_of_its_name() -> None:

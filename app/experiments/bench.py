@@ -14,7 +14,8 @@ import numpy as np
 
 from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.guessing import scenario_guess
+from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import Scenario
 
 HEADLINE = ("nmpc", "tpfc")  # the paper's Table I ratio: NMPC's total time over T-PFC's

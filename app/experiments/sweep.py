@@ -24,7 +24,8 @@ from tqdm import tqdm
 from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.experiments.store import EpisodeRow, NominalRow, Store, pack
-from tpfc.app.methods import METHODS, find_method, make_policy, scenario_guess
+from tpfc.app.guessing import scenario_guess
+from tpfc.app.methods import METHODS, find_method, make_policy
 from tpfc.app.scenarios import load_scenario
 from tpfc.controllers.policy import Policy
 

@@ -21,12 +21,13 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from tpfc.app.guessing import scenario_guess
 from tpfc.app.jsonio import write_json
 from tpfc.app.kinds import vehicle_kind
 from tpfc.app.mavlink.link import Link
 from tpfc.app.mavlink.telemetry import STATE_ARRAY
 from tpfc.app.mavlink.vehicle_client import LinkTimeoutError, VehicleClient
-from tpfc.app.methods import make_policy, scenario_guess
+from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import Scenario, with_overrides
 from tpfc.controllers.guess import GuessError
 from tpfc.controllers.planner import PlanningError
