@@ -2,7 +2,7 @@
 
 import tpfc
 sc = tpfc.load_scenario("car")                      # a bundled name or a TOML path
-nominal = tpfc.plan(sc)                             # Ipopt nominal and the decoupled gains
+nominal = tpfc.plan(sc)                             # the NLP nominal and the decoupled gains
 mc = tpfc.monte_carlo(sc, "tpfc-active", eps=0.05, runs=100)
 run = tpfc.run_physics(sc, "tpfc-active", eps=0.1)  # one PyBullet episode in this process
 """
@@ -20,7 +20,7 @@ from tpfc.app.experiments.runner import Episodes, run_episodes, summarize
 from tpfc.app.guessing import Guess, scenario_guess
 from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import Scenario, load_scenario
-from tpfc.controllers.gains import GainComputer, Gains, Variant
+from tpfc.controllers.gains import VARIANTS, GainComputer, Gains, Variant
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.policy import BatchPlant
 
@@ -34,6 +34,18 @@ class Nominal:
     plan: Plan
     gains: Gains
     gain_time_s: float
+    indefinite_nodes: dict[Variant, list[int]]  # per gain variant, where its S_t is not positive definite
+
+    @property
+    def reaches_goal(self) -> bool:
+        """Whether the nominal ends within the goal tolerance: Ipopt can succeed and still stop
+        short of the goal when the horizon is too short for the manoeuvre (then report it)."""
+        return reaches_goal(self.scenario.problem, self.plan.x)
+
+    @property
+    def solver(self) -> str:
+        """The backend that solved the nominal."""
+        return self.plan.solver
 
 
 @dataclass(frozen=True)
@@ -49,14 +61,20 @@ def _scenario(scenario: Scenario | str) -> Scenario:
     return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
 
 
-def plan(scenario: Scenario | str, variant: Variant = "paper") -> Nominal:
-    """The nominal from the scenario's guess and its gains (`paper` or `active-set`)."""
+def plan(scenario: Scenario | str, variant: Variant = "paper", solver: str | None = None) -> Nominal:
+    """The nominal from the scenario's guess and its gains (`paper` or `active-set`), solved by
+    `solver` (default: the scenario's `[solver]`); both variants' indefinite nodes are reported."""
     sc = _scenario(scenario)
     guess = scenario_guess(sc)
-    nominal = Planner(sc.problem).solve(sc.problem.x0, guess=(guess.x, guess.u))
+    planner = Planner(sc.problem, solver or sc.spec.solver.name)
+    nominal = planner.solve(sc.problem.x0, guess=(guess.x, guess.u))
+    computer = GainComputer(sc.problem)
     start = time.perf_counter()
-    gains = GainComputer(sc.problem).compute(nominal.x, nominal.u, variant, t0=0)
-    return Nominal(sc, guess, nominal, gains, time.perf_counter() - start)
+    gains = computer.compute(nominal, variant)
+    elapsed = time.perf_counter() - start
+    every = {v: gains if v == variant else computer.compute(nominal, v) for v in VARIANTS}
+    indefinite = {v: g.indefinite_nodes for v, g in every.items()}
+    return Nominal(sc, guess, nominal, gains, elapsed, indefinite)
 
 
 def monte_carlo(

@@ -17,6 +17,7 @@ if TYPE_CHECKING:
     from tpfc.app.guessing import Guess
     from tpfc.app.scenarios import Scenario
     from tpfc.controllers.gains import Variant
+    from tpfc.controllers.planner import Planner
     from tpfc.controllers.policy import Policy
     from tpfc.controllers.replanning import ReplanRule
 
@@ -38,16 +39,23 @@ def _rule(sc: Scenario) -> ReplanRule:
     return ReplanRule(sc.spec.replan.threshold, sc.spec.replan.min_interval)
 
 
+def _planner(sc: Scenario) -> Planner:
+    """The scenario's planner, on its `[solver]` backend."""
+    from tpfc.controllers.planner import Planner
+
+    return Planner(sc.problem, sc.spec.solver.name)
+
+
 def _tpfc(variant: Variant, sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
     from tpfc.controllers.tpfc import TPFC
 
-    return TPFC(sc.problem, guess, variant, _rule(sc))
+    return TPFC(sc.problem, guess, variant, _rule(sc), _planner(sc))
 
 
 def _tlqr(sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
     from tpfc.controllers.tlqr import TLQR
 
-    return TLQR(sc.problem, guess, sc.tlqr_weights(), _rule(sc))
+    return TLQR(sc.problem, guess, sc.tlqr_weights(), _rule(sc), _planner(sc))
 
 
 def _ilqg(sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
@@ -59,7 +67,7 @@ def _ilqg(sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
 def _nmpc(dual_warm: bool, sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
     from tpfc.controllers.nmpc import NMPC
 
-    return NMPC(sc.problem, guess, dual_warm=dual_warm)
+    return NMPC(sc.problem, guess, _planner(sc), dual_warm=dual_warm)
 
 
 REGISTRY: dict[str, Method] = {

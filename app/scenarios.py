@@ -13,8 +13,9 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS
 from tpfc.controllers.costs import Barrier, Cost, StateLimit
 from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
 from tpfc.controllers.models import BUILDERS, Model
@@ -108,6 +109,20 @@ class GuessSection(Strict):
     reverse: bool = False  # let the RRT reverse from the start (else only if driving forward fails)
 
 
+class SolverSection(Strict):
+    """The planner's NLP backend (controllers.backends): `ipopt` is the reference; the default is
+    the one benchmarks/solvers.py picked. `tpfc … --solver S` overrides it (`with_solver`)."""
+
+    name: str = DEFAULT_SOLVER
+
+    @field_validator("name")
+    @classmethod
+    def _offered(cls, name: str) -> str:
+        if name not in SOLVERS:
+            raise ValueError(f"expected one of {', '.join(SOLVERS)}, got {name!r}")
+        return name
+
+
 class ScenarioFile(Strict):
     name: str
     description: str = ""
@@ -120,6 +135,7 @@ class ScenarioFile(Strict):
     tlqr: TLQRSection | None = None
     ilqg: ILQGSection = ILQGSection()
     guess: GuessSection = GuessSection()
+    solver: SolverSection = SolverSection()
 
 
 def _matrix(value: Weight, n: int, where: str) -> np.ndarray:
@@ -276,6 +292,18 @@ def load_scenario(name_or_path: str) -> Scenario:
     scenario = Scenario(spec, path)
     _ = scenario.problem
     return scenario
+
+
+def with_solver(sc: Scenario, solver: str) -> Scenario:
+    """The scenario planned by another backend (what `--solver` sets); an unknown name is an error
+    naming those offered."""
+    try:
+        section = SolverSection(name=solver)
+    except ValidationError as err:
+        raise ScenarioError(f"solver: {err.errors()[0]['msg']}") from err
+    out = Scenario(sc.spec.model_copy(update={"solver": section}), sc.path)
+    out.__dict__["problem"] = sc.problem  # the backend does not change the problem: no rebuild
+    return out
 
 
 def with_overrides(

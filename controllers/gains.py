@@ -9,6 +9,16 @@
 active on the nominal, which is the exact derivative of the constrained optimal policy, and
 carries the matching P = Q_xx + Q_xu K + Kᵀ Q_ux + Kᵀ Q_uu K. All derivatives come from CasADi,
 mapped over the horizon; the recursion itself is a short loop over small dense matrices.
+
+The recursion is the expansion of the optimal cost-to-go about an *optimum*: gains are computed
+only about a plan solved to `Solve_Succeeded` (an acceptable-level stop leaves the first-order
+conditions that cancel the open-loop term unmet). A bound counts as active where the control is
+on it and its multiplier dominates the distance to it (an interior point method's active-set
+indicator: at convergence the multiplier of an active bound tends to its positive limit and the
+distance to 0, and the other way round for an inactive one); a control merely near its bound with
+a vanishing multiplier stays free. Where the S_t a variant inverts (on the controls it feeds back
+through) is not positive definite, K_t is a saddle point of the local model rather than its
+minimiser; `Gains.indefinite` records those nodes.
 """
 
 from __future__ import annotations
@@ -19,12 +29,17 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from tpfc.controllers.planner import Plan, PlanningError
 from tpfc.controllers.problem import Problem
 
 Variant = Literal["paper", "active-set"]
 VARIANTS: tuple[Variant, ...] = ("paper", "active-set")
-ACTIVE_TOL = 1e-4  # a control within this fraction of its range from a bound counts as active (Ipopt stops
-# an interior-point iterate ~1e-5 inside a strongly active bound)
+ACTIVE_TOL = 1e-4  # a control within this fraction of its range from a bound may be active (an interior
+# point iterate stops ~1e-7 inside a strongly active bound, ~1e-3 or more outside an inactive one)
+
+
+class NotOptimalError(PlanningError):
+    """Gains asked for about a plan that is not an optimum (not `Solve_Succeeded`)."""
 
 
 @dataclass(frozen=True)
@@ -38,6 +53,16 @@ class Gains:
     active: np.ndarray  # (N, m) bound active on the nominal
     t0: int
     variant: Variant
+    min_eigenvalue: np.ndarray  # (N,) of the S_t inverted (on the fed-back controls); NaN: none inverted
+
+    @property
+    def indefinite(self) -> np.ndarray:
+        """(N,) where the inverted S_t is not positive definite: K_t is a saddle point there."""
+        return np.nan_to_num(self.min_eigenvalue, nan=np.inf) <= 0.0
+
+    @property
+    def indefinite_nodes(self) -> list[int]:
+        return [int(t) for t in np.flatnonzero(self.indefinite)]
 
     def predicted_cost_to_go(self, t: int, dx: np.ndarray) -> np.ndarray:
         """Second-order prediction `J̄_t + G_t δx + ½ δxᵀ P_t δx` for a batch δx (M, n)."""
@@ -91,10 +116,22 @@ class GainComputer:
         rows = (n, n, n, n, m, m, m)
         return tuple(self._blocks(o, r, N) for o, r in zip(self._first(x[:N].T, u.T), rows, strict=True))
 
-    def compute(self, x: np.ndarray, u: np.ndarray, variant: Variant = "paper", t0: int = 0) -> Gains:
-        """Gains about the nominal (x (N+1, n), u (N, m)) for t = t0..N−1."""
+    def active_bounds(self, plan: Plan) -> np.ndarray:
+        """(N, m): where a control bound is active on the plan (module docstring), none before t0."""
+        pb = self.problem
+        span = pb.u_upper - pb.u_lower
+        distance = np.minimum(plan.u - pb.u_lower, pb.u_upper - plan.u)
+        active = (distance <= ACTIVE_TOL * span) & (np.abs(plan.lam_u) > np.maximum(distance, 0.0))
+        active[: plan.t0] = False
+        return active
+
+    def compute(self, plan: Plan, variant: Variant = "paper") -> Gains:
+        """Gains about an optimal plan for t = t0..N−1, t0 the plan's start."""
         if variant not in VARIANTS:
             raise ValueError(f"unknown gain variant {variant!r}; expected one of {VARIANTS}")
+        if not plan.optimal:
+            raise NotOptimalError(plan.status, "gains need an optimum (Solve_Succeeded)", plan.solver)
+        x, u, t0 = plan.x, plan.u, plan.t0
         pb = self.problem
         N, n, m = self._shape
         A, B, Lx, Lxx, Lux, Luu, _ = self.expand(x, u)
@@ -107,12 +144,11 @@ class GainComputer:
         Fxx, Fux, Fuu = (
             self._blocks(o, r, N) for o, r in zip(self._second(x[:N].T, u.T, G[1:].T), (n, m, m), strict=True)
         )
-        span = pb.u_upper - pb.u_lower
-        active = (u <= pb.u_lower + ACTIVE_TOL * span) | (u >= pb.u_upper - ACTIVE_TOL * span)
-        active[:t0] = False
+        active = self.active_bounds(plan)
         K = np.zeros((N, m, n))
         P = np.zeros((N + 1, n, n))
         P[N] = PN
+        min_eig = np.full(N, np.nan)
         for t in range(N - 1, t0 - 1, -1):
             Pn = P[t + 1]
             Qxx = Lxx[t] + A[t].T @ Pn @ A[t] + Fxx[t]
@@ -120,11 +156,13 @@ class GainComputer:
             Quu = Luu[t] + B[t].T @ Pn @ B[t] + Fuu[t]
             free = ~active[t] if variant == "active-set" else np.ones(m, dtype=bool)
             if free.any():
-                K[t, free] = -np.linalg.solve(Quu[np.ix_(free, free)], Qux[free])
+                S = Quu[np.ix_(free, free)]
+                min_eig[t] = np.linalg.eigvalsh(0.5 * (S + S.T))[0]
+                K[t, free] = -np.linalg.solve(S, Qux[free])
             Kt = K[t]
             Pt = Qxx + Qux.T @ Kt + Kt.T @ Qux + Kt.T @ Quu @ Kt
             P[t] = 0.5 * (Pt + Pt.T)
         stage = pb.stage_costs(x[:N], u)
         stage[:t0] = 0.0
         ctg = np.r_[np.cumsum(stage[::-1])[::-1], 0.0] + pb.terminal_costs(x[N : N + 1])[0]
-        return Gains(K=K, P=P, G=G, cost_to_go=ctg, active=active, t0=t0, variant=variant)
+        return Gains(K, P, G, ctg, active, t0, variant, min_eig)

@@ -1,4 +1,4 @@
-"""Bookkeeping of the online Ipopt solves of a batch: T-PFC's and T-LQR's replans, NMPC's every step.
+"""Bookkeeping of the online solves of a batch: T-PFC's and T-LQR's replans, NMPC's every step.
 
 A failed solve is counted, never raised: the episode carries on with the plan it had.
 """
@@ -7,15 +7,26 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Protocol, TypeVar
 
 import numpy as np
 
-from tpfc.controllers.planner import Plan, PlanningError
+from tpfc.controllers.planner import PlanningError
 from tpfc.controllers.policy import PolicyStats
 
 
+class Solved(Protocol):
+    """What an online solve returns: a plan, or a plan with its gains."""
+
+    @property
+    def iterations(self) -> int: ...
+
+
+S = TypeVar("S", bound=Solved)
+
+
 class OnlineSolves:
-    """Per episode: solves attempted, failed, their Ipopt iterations; and the time all of them took."""
+    """Per episode: solves attempted, failed, their solver iterations; and the time all of them took."""
 
     def __init__(self, episodes: int = 0) -> None:
         self.attempts = np.zeros(episodes, dtype=int)
@@ -23,8 +34,8 @@ class OnlineSolves:
         self.iterations = np.zeros(episodes, dtype=int)
         self.time_s = 0.0
 
-    def run(self, episode: int, solve: Callable[[], Plan]) -> Plan | None:
-        """One solve for an episode, timed; None if Ipopt failed."""
+    def run(self, episode: int, solve: Callable[[], S]) -> S | None:
+        """One solve for an episode, timed; None if it failed."""
         start = time.perf_counter()
         self.attempts[episode] += 1
         try:
@@ -40,5 +51,11 @@ class OnlineSolves:
     def stats(self, replans: np.ndarray, plan_time_s: float, gain_time_s: float = 0.0) -> PolicyStats:
         """The policy's statistics, `replans` being what it counts as one."""
         return PolicyStats(
-            replans, self.failures.copy(), plan_time_s, gain_time_s, self.time_s, self.iterations.copy()
+            replans,
+            self.failures.copy(),
+            plan_time_s,
+            gain_time_s,
+            self.time_s,
+            self.iterations.copy(),
+            int(self.attempts.sum()),
         )

@@ -1,9 +1,12 @@
-"""The open-loop planner: one multiple-shooting NLP solved by Ipopt, reused for every horizon.
+"""The open-loop planner: one multiple-shooting NLP (`controllers.transcription`), solved by a
+chosen backend (`controllers.backends`), reused for every horizon.
 
-The NLP always has N stages. A parameter vector `active` switches the first `t0` stages off
-(their dynamics become `x_{k+1} = x_k`, their cost zero, their controls fixed at 0), so that
-replanning from time t0 — T-PFC's replans and NMPC's shrinking horizon — solves the tail
-problem with the same compiled solver, and the tail keeps absolute time indices t0..N.
+The NLP always has N stages; a parameter switches the first `t0` off (their dynamics become
+`x_{k+1} = x_k`, their cost zero, their controls fixed at 0), so that replanning from time t0 —
+T-PFC's replans and NMPC's shrinking horizon — solves the tail problem with the same compiled
+solver, and the tail keeps absolute time indices t0..N. A warm start shifts the previous plan to
+t0: its primal tail as it is, and its multipliers made consistent with the switched-off stages
+(whose multipliers all equal the one of the gap that ends at t0, the co-state −G_{t0}).
 """
 
 from __future__ import annotations
@@ -15,25 +18,18 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from tpfc.controllers.backends import ACCEPTABLE, DEFAULT_SOLVER, SUCCEEDED, Options, backend
 from tpfc.controllers.problem import Problem
+from tpfc.controllers.transcription import Transcription
 
-ACCEPTED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-IpoptOptions = dict[str, str | float]
-IPOPT_DEFAULTS: IpoptOptions = {"tol": 1e-8, "max_iter": 3000, "print_level": 0, "sb": "yes"}
-WARM_START: IpoptOptions = {
-    "warm_start_init_point": "yes",
-    "warm_start_bound_push": 1e-9,
-    "warm_start_mult_bound_push": 1e-9,
-    "warm_start_slack_bound_push": 1e-9,
-    "mu_init": 1e-5,
-}
+ACCEPTED = (SUCCEEDED, ACCEPTABLE)
 
 
 class PlanningError(RuntimeError):
-    """Ipopt did not return a usable plan; the message carries its status."""
+    """The solver did not return a usable plan; the message carries its status."""
 
-    def __init__(self, status: str, detail: str = "") -> None:
-        super().__init__(f"planner failed: Ipopt status {status}{': ' + detail if detail else ''}")
+    def __init__(self, status: str, detail: str = "", solver: str = DEFAULT_SOLVER) -> None:
+        super().__init__(f"planner failed: {solver} status {status}{': ' + detail if detail else ''}")
         self.status = status
 
 
@@ -48,38 +44,46 @@ class Plan:
     status: str
     iterations: int
     solve_time_s: float
-    lam_g: np.ndarray  # constraint multipliers (CasADi's sign: Lagrangian f + λᵀg)
-    lam_x: np.ndarray  # bound multipliers of the decision variables
+    lam_g: np.ndarray  # multipliers of [x_0 = x_init, gap 0, …, gap N−1] (Lagrangian f + λᵀg)
+    lam_u: np.ndarray  # (N, m) control bound multipliers: > 0 at the upper bound, < 0 at the lower
+    solver: str
 
     @property
     def initial_multiplier(self) -> np.ndarray:
         """Multiplier of the constraint `x_0 = x_init`; the co-state G_0 equals its negative."""
         return self.lam_g[: self.x.shape[1]]
 
+    @property
+    def optimal(self) -> bool:
+        """Solved to the requested tolerance: a point where the optimality conditions hold."""
+        return self.status == SUCCEEDED
+
 
 class Planner:
-    """Builds the NLP once; `solve` plans from any state at any start time t0."""
+    """Builds the NLP once; `solve` plans from any state at any start time t0.
 
-    def __init__(self, problem: Problem, ipopt: IpoptOptions | None = None) -> None:
+    `solver` names the backend; `tol` and `max_iter` mean the same for every backend; `options`
+    go to the backend's own solver as they are."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        solver: str = DEFAULT_SOLVER,
+        tol: float = 1e-8,
+        max_iter: int = 3000,
+        options: Options | None = None,
+    ) -> None:
         self.problem = problem
-        self.ipopt = {**IPOPT_DEFAULTS, **(ipopt or {})}
-        N, n, m = problem.N, problem.model.nx, problem.model.nu
-        X, U = ca.SX.sym("X", n, N + 1), ca.SX.sym("U", m, N)
-        x_init, active = ca.SX.sym("x_init", n), ca.SX.sym("active", 1, N)
-        step = problem.F.map(N)(X[:, :N], U)
-        stage = problem.stage.map(N)(X[:, :N], U)
-        shooting = X[:, 1:] - (X[:, :N] + ca.repmat(active, n, 1) * (step - X[:, :N]))
-        self._nlp = {
-            "x": ca.vertcat(ca.vec(X), ca.vec(U)),
-            "p": ca.vertcat(x_init, active.T),
-            "f": ca.sum2(active * stage) + problem.terminal(X[:, N]),
-            "g": ca.vertcat(X[:, 0] - x_init, ca.vec(shooting)),
-        }
-        self._n_x_vars = n * (N + 1)
+        self.backend = backend(solver)
+        self.tol, self.max_iter, self.options = tol, max_iter, dict(options or {})
+        self.transcription = Transcription(problem)
+
+    @property
+    def solver(self) -> str:
+        return self.backend.name
 
     def _build(self, warm: bool) -> ca.Function:
-        opts = {**self.ipopt, **(WARM_START if warm else {})}
-        return ca.nlpsol("tpfc_nlp", "ipopt", self._nlp, {"ipopt": opts, "print_time": False})
+        return self.backend.build(self.transcription.nlp, warm, self.tol, self.max_iter, self.options)
 
     def build(self) -> None:
         """Compile both solvers now (the cold one plans, the warm one replans), so that no solve's
@@ -102,51 +106,59 @@ class Planner:
         warm: Plan | None = None,
     ) -> Plan:
         """Plan from `x_init` at time `t0`; `guess` is (x, u) primal, `warm` a previous plan."""
-        pb = self.problem
-        N, n, m = pb.N, pb.model.nx, pb.model.nu
+        tr = self.transcription
+        N, m = tr.N, tr.m
         x_init = np.asarray(x_init, dtype=float)
         if not np.all(np.isfinite(x_init)):
-            raise PlanningError("Invalid_Initial_State", f"non-finite start state {x_init}")
+            raise PlanningError("Invalid_Initial_State", f"non-finite start state {x_init}", self.solver)
         if not 0 <= t0 < N:
             raise ValueError(f"t0 must be in [0, {N}), got {t0}")
-        active = np.r_[np.zeros(t0), np.ones(N - t0)]
-        lbu = np.where(active[:, None] > 0, pb.u_lower, 0.0)
-        ubu = np.where(active[:, None] > 0, pb.u_upper, 0.0)
-        lbx = np.r_[np.full(self._n_x_vars, -np.inf), lbu.ravel()]
-        ubx = np.r_[np.full(self._n_x_vars, np.inf), ubu.ravel()]
-        args: dict[str, np.ndarray | float] = {
-            "p": np.r_[x_init, active],
-            "lbx": lbx,
-            "ubx": ubx,
-            "lbg": 0,
-            "ubg": 0,
-        }
+        lbw, ubw, lbu, ubu = tr.bounds(t0)
+        args: dict[str, np.ndarray | float] = {"lbx": lbw, "ubx": ubw, "lbg": 0, "ubg": 0}
         if warm is not None:
             xs, us = warm.x.copy(), warm.u.copy()
-            args["lam_g0"], args["lam_x0"] = warm.lam_g, warm.lam_x
+            if self.backend.warm_duals:
+                args["lam_g0"], args["lam_x0"] = self._shifted_duals(warm, t0)
         elif guess is not None:
             xs, us = np.array(guess[0], dtype=float), np.array(guess[1], dtype=float)
         else:
             xs, us = np.tile(x_init, (N + 1, 1)), np.zeros((N, m))
         xs[: t0 + 1], us[:t0] = x_init, 0.0
-        args["x0"] = np.r_[xs.ravel(), np.clip(us, lbu, ubu).ravel()]
         solver = self._warm if warm is not None else self._cold
         start = time.perf_counter()
+        args["x0"] = w0 = tr.pack(xs, np.clip(us, lbu, ubu))
+        scale = tr.objective_scale(w0, tr.parameters(x_init, t0)) if self.backend.scales_objective else 1.0
+        args["p"] = tr.parameters(x_init, t0, scale)
+        for key in ("lam_g0", "lam_x0"):
+            if key in args:
+                args[key] = scale * np.asarray(args[key])
         sol = solver(**args)
         elapsed = time.perf_counter() - start
         stats = solver.stats()
-        status = str(stats["return_status"])
+        status = self.backend.status(stats, self.max_iter)
         w = np.asarray(sol["x"]).ravel()
         if status not in ACCEPTED or not np.all(np.isfinite(w)):
-            raise PlanningError(status, f"after {stats['iter_count']} iterations from t0={t0}")
+            raise PlanningError(status, f"after {stats['iter_count']} iterations from t0={t0}", self.solver)
+        x, u = tr.unpack(w)
         return Plan(
-            x=w[: self._n_x_vars].reshape(N + 1, n),
-            u=w[self._n_x_vars :].reshape(N, m),
+            x=x,
+            u=u,
             t0=t0,
-            cost=float(sol["f"]),
+            cost=float(sol["f"]) / scale,
             status=status,
             iterations=int(stats["iter_count"]),
             solve_time_s=elapsed,
-            lam_g=np.asarray(sol["lam_g"]).ravel(),
-            lam_x=np.asarray(sol["lam_x"]).ravel(),
+            lam_g=np.asarray(sol["lam_g"]).ravel() / scale,
+            lam_u=tr.control_part(np.asarray(sol["lam_x"]).ravel() / scale),
+            solver=self.solver,
         )
+
+    def _shifted_duals(self, warm: Plan, t0: int) -> tuple[np.ndarray, np.ndarray]:
+        """The warm plan's multipliers for the tail problem from t0, as (lam_g, lam_x)."""
+        n = self.transcription.n
+        lam_g = warm.lam_g.copy()
+        if t0 > 0:  # x_init, x_1 … x_{t0} are chained by identities: one multiplier, the co-state
+            lam_g[: t0 * n] = np.tile(lam_g[t0 * n : (t0 + 1) * n], t0)
+        lam_u = warm.lam_u.copy()
+        lam_u[:t0] = 0.0
+        return lam_g, self.transcription.pack(np.zeros((self.transcription.N + 1, n)), lam_u)

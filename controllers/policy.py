@@ -25,6 +25,13 @@ class PolicyStats:
     gain_time_s: float = 0.0  # the feedback gains about the nominal
     replan_time_s: float = 0.0  # online solves: replans (T-PFC, T-LQR) or every step (NMPC)
     iterations: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # online solver its.
+    solves: int = 0  # online solves timed in replan_time_s, the failed ones included
+
+    @property
+    def replan_mean_s(self) -> float | None:
+        """Mean wall time of one online solve: a replan with its gains (T-PFC, T-LQR), one step's
+        solve (NMPC); None when there was none."""
+        return self.replan_time_s / self.solves if self.solves else None
 
 
 class Policy(Protocol):

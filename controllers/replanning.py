@@ -8,7 +8,9 @@ Normalising by J̄_0 rather than by the remaining J̄_t keeps the rule from firi
 near the goal, where J̄_t → 0. Replans of an episode are at least `min_interval` steps apart:
 near an obstacle the barrier's curvature makes ½ δxᵀ P δx jump past the threshold after a single
 noisy step, and replanning every step would turn T-PFC into a costly NMPC. A replan
-warm-starts Ipopt from the episode's remaining nominal.
+warm-starts the planner from the episode's current nominal, shifted to the replanning time
+(primal and dual values, see `controllers.planner`), and is timed with its gains: a replan whose
+solve stops short of an optimum (`Solved_To_Acceptable_Level`) has no gains and counts as failed.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -35,8 +38,20 @@ class ReplanRule:
     min_interval: int = 5
 
 
+@dataclass(frozen=True)
+class Replanned:
+    """A replan's plan and the gains about it."""
+
+    plan: Plan
+    gains: Gains
+
+    @property
+    def iterations(self) -> int:
+        return self.plan.iterations
+
+
 class Replanning(AffineFeedback, ABC):
-    """An Ipopt nominal with feedback gains about it, re-solved per episode when the cost drifts.
+    """An NLP nominal with feedback gains about it, re-solved per episode when the cost drifts.
 
     Subclasses choose the gains (`feedback`); the co-state G and Hessian P of the cost-to-go that
     the rule reads are T-PFC's for every subclass, since they predict the cost an episode is charged.
@@ -58,8 +73,8 @@ class Replanning(AffineFeedback, ABC):
         self._solves = OnlineSolves()
 
     @abstractmethod
-    def feedback(self, plan: Plan, t0: int) -> Gains:
-        """Gains about a plan for t ≥ t0."""
+    def feedback(self, plan: Plan) -> Gains:
+        """Gains about an optimal plan, for t ≥ its start."""
 
     @property
     def gains(self) -> Gains:
@@ -77,7 +92,7 @@ class Replanning(AffineFeedback, ABC):
     def adopt(self, nominal: Plan) -> None:
         """Follow a nominal solved elsewhere (by a policy sharing this planner) with gains of our own."""
         start = time.perf_counter()
-        self._gains = self.feedback(nominal, t0=0)
+        self._gains = self.feedback(nominal)
         self.gain_time_s = time.perf_counter() - start
         self._set_nominal(nominal, self._gains.K)
 
@@ -104,11 +119,16 @@ class Replanning(AffineFeedback, ABC):
         excess = self.problem.stage_costs(X, zero_u) - self.problem.stage_costs(self._x[:, t], zero_u)
         return np.maximum(np.abs(pred_delta), excess) / max(abs(self.nominal.cost), 1e-12)
 
+    def _resolve(self, x: np.ndarray, t: int, current: Plan) -> Replanned:
+        """The tail problem from the measured state, warm from the current nominal, and its gains."""
+        plan = self.planner.solve(x, t0=t, warm=current)
+        return Replanned(plan, self.feedback(plan))
+
     def _replan(self, i: int, t: int, x: np.ndarray) -> None:
-        plan = self._solves.run(i, lambda: self.planner.solve(x, t0=t, warm=self._plans[i]))
-        if plan is None:
+        done = self._solves.run(i, partial(self._resolve, x, t, self._plans[i]))
+        if done is None:
             return
-        g = self.feedback(plan, t0=t)
+        plan, g = done.plan, done.gains
         self._plans[i] = plan
         self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], g.K[t:]
         self._G[i, t:], self._P[i, t:] = g.G[t:], g.P[t:]

@@ -48,8 +48,8 @@ class TLQR(Replanning):
         super().__init__(problem, guess, "tlqr", rule or ReplanRule(), planner)
         self.Q, self.Qf, self.R = weights
 
-    def feedback(self, plan: Plan, t0: int) -> Gains:
+    def feedback(self, plan: Plan) -> Gains:
         """Riccati gains of (Q, Q_f, R) along the plan; G and P stay T-PFC's, for the replanning rule."""
-        gains = self.gain_computer.compute(plan.x, plan.u, "paper", t0=t0)
+        gains = self.gain_computer.compute(plan, "paper")
         A, B = self.gain_computer.expand(plan.x, plan.u)[:2]
-        return replace(gains, K=lqr_gains(A, B, self.Q, self.R, self.Qf, t0))
+        return replace(gains, K=lqr_gains(A, B, self.Q, self.R, self.Qf, plan.t0))

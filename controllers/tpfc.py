@@ -28,6 +28,6 @@ class TPFC(Replanning):
         super().__init__(problem, guess, NAMES[variant], rule or ReplanRule(), planner)
         self.variant = variant
 
-    def feedback(self, plan: Plan, t0: int) -> Gains:
+    def feedback(self, plan: Plan) -> Gains:
         """The decoupled gains of the paper's backward recursion about the plan."""
-        return self.gain_computer.compute(plan.x, plan.u, self.variant, t0=t0)
+        return self.gain_computer.compute(plan, self.variant)

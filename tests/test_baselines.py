@@ -23,7 +23,7 @@ def test_ilqg_reaches_the_lq_optimum_and_its_gain_is_lqrs() -> None:
     assert result.converged
     assert result.cost == pytest.approx(plan.cost, rel=1e-9)
     np.testing.assert_allclose(result.u, plan.u, atol=1e-6)
-    lqr = GainComputer(pb).compute(plan.x, plan.u).K  # = finite-horizon LQR (test_gains)
+    lqr = GainComputer(pb).compute(plan).K  # = finite-horizon LQR (test_gains)
     np.testing.assert_allclose(result.K, lqr, atol=1e-9)
 
 
@@ -52,7 +52,7 @@ def test_tlqr_gains_are_riccati_gains_of_its_own_weights() -> None:
     policy = TLQR(pb, (np.zeros((pb.N + 1, 4)), np.zeros((pb.N, 2))), same)
     policy.plan(pb.x0)
     # with the nominal's own (Hessian) weights on an LQ problem, T-LQR is T-PFC
-    tpfc = GainComputer(pb).compute(policy.nominal.x, policy.nominal.u).K
+    tpfc = GainComputer(pb).compute(policy.nominal).K
     np.testing.assert_allclose(policy.gains.K, tpfc, atol=1e-9)
     other = TLQR(pb, policy.guess, (np.eye(4), 25 * np.eye(4), np.diag([0.5, 1.0])))
     other.plan(pb.x0)

@@ -1,21 +1,41 @@
-"""The decoupled gains against ground truth: re-solved NLPs, the NLP's multipliers, and LQR."""
+"""The decoupled gains against ground truth: re-solved NLPs, the NLP's multipliers, and LQR, for
+every planner backend; where the paper's gains are ill-posed; plans the gains refuse."""
 
 from __future__ import annotations
+
+import functools
 
 import casadi as ca
 import numpy as np
 import pytest
 
 from tests.conftest import planned, scenario
+from tpfc.app.guessing import scenario_guess
+from tpfc.app.methods import make_policy
+from tpfc.app.scenarios import with_solver
+from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS
 from tpfc.controllers.costs import Cost
-from tpfc.controllers.gains import GainComputer
+from tpfc.controllers.gains import GainComputer, NotOptimalError
 from tpfc.controllers.models import make_model
 from tpfc.controllers.planner import Planner
 from tpfc.controllers.problem import Problem
 from tpfc.controllers.replanning import Replanning
+from tpfc.controllers.tpfc import TPFC
 
 FD_STEP = 1e-4
-TIGHT = {"tol": 1e-11, "acceptable_tol": 1e-9}
+TIGHT = 1e-11
+
+
+@functools.cache
+def planned_by(name: str, method: str, solver: str) -> Replanning:
+    """`planned`, on another backend than the scenario's (shared: tests must not mutate it)."""
+    if solver == DEFAULT_SOLVER:
+        return planned(name, method)
+    sc = with_solver(scenario(name), solver)
+    policy = make_policy(sc, method, scenario_guess(sc))
+    assert isinstance(policy, Replanning)
+    policy.plan(sc.problem.x0)
+    return policy
 
 
 def policy_jacobian(planner: Planner, policy: Replanning, t: int) -> np.ndarray:
@@ -38,20 +58,22 @@ def assert_rows_match(K: np.ndarray, J: np.ndarray, rtol: float = 0.02) -> None:
         assert np.linalg.norm(row_k - row_j) <= rtol * scale + 1e-6, (row_k, row_j)
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("name", ["car-paper", "trailers-paper", "quadrotor"])
-def test_active_set_gains_are_the_derivative_of_the_resolved_nlp(name: str) -> None:
-    active_policy = planned(name, "tpfc-active")
-    planner = Planner(scenario(name).problem, TIGHT)
+def test_active_set_gains_are_the_derivative_of_the_resolved_nlp(name: str, solver: str) -> None:
+    active_policy = planned_by(name, "tpfc-active", solver)
+    planner = Planner(scenario(name).problem, solver, tol=TIGHT)
     N = active_policy.problem.N
     for t in np.linspace(1, N - 2, 5).astype(int):
         J = policy_jacobian(planner, active_policy, int(t))
         assert_rows_match(active_policy.gains.K[t], J)
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("name", ["car-paper", "trailers-paper", "quadrotor"])
-def test_paper_gains_equal_the_derivative_where_no_bound_is_active_from_t_on(name: str) -> None:
-    policy = planned(name, "tpfc")
-    planner = Planner(scenario(name).problem, TIGHT)
+def test_paper_gains_equal_the_derivative_where_no_bound_is_active_from_t_on(name: str, solver: str) -> None:
+    policy = planned_by(name, "tpfc", solver)
+    planner = Planner(scenario(name).problem, solver, tol=TIGHT)
     active_after = np.flip(np.cumsum(np.flip(policy.gains.active.any(axis=1))))
     free_nodes = np.flatnonzero(active_after == 0)
     assert free_nodes.size >= 3, "scenario has no bound-free tail to test on"
@@ -59,10 +81,32 @@ def test_paper_gains_equal_the_derivative_where_no_bound_is_active_from_t_on(nam
         assert_rows_match(policy.gains.K[t], policy_jacobian(planner, policy, int(t)))
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("name", ["car-paper", "trailers", "quadrotor"])
-def test_co_state_g0_equals_the_nlp_dynamics_multiplier(name: str) -> None:
-    policy = planned(name)
+def test_co_state_g0_equals_the_nlp_dynamics_multiplier(name: str, solver: str) -> None:
+    policy = planned_by(name, "tpfc", solver)
+    assert policy.nominal.solver == solver
     np.testing.assert_allclose(policy.gains.G[0], -policy.nominal.initial_multiplier, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_active_bounds_are_those_with_a_dominant_multiplier_of_the_right_sign(solver: str) -> None:
+    """On car-paper every control the gains hold at a bound has its multiplier pushing outwards
+    (CasADi's sign: positive at the upper bound), and every other multiplier is negligible."""
+    policy = planned_by("car-paper", "tpfc-active", solver)
+    nom, pb, active = policy.nominal, policy.problem, policy.gains.active
+    at_upper = np.abs(nom.u - pb.u_upper) < np.abs(nom.u - pb.u_lower)
+    assert active.any()
+    assert np.all(np.sign(nom.lam_u[active]) == np.where(at_upper[active], 1.0, -1.0))
+    assert np.abs(nom.lam_u[~active]).max() < 1e-3 * np.abs(nom.lam_u[active]).min()
+
+
+def test_every_backend_gives_the_same_gains_at_the_same_optimum() -> None:
+    reference = planned_by("quadrotor", "tpfc-active", "ipopt")
+    for solver in SOLVERS:
+        other = planned_by("quadrotor", "tpfc-active", solver)
+        assert abs(other.nominal.cost - reference.nominal.cost) <= 1e-6 * reference.nominal.cost
+        np.testing.assert_allclose(other.gains.K, reference.gains.K, rtol=1e-4, atol=1e-4)
 
 
 def linear_quadratic_problem() -> Problem:
@@ -89,9 +133,10 @@ def linear_quadratic_problem() -> Problem:
     return Problem(model, cost, 40, np.array([0.0, 0.0, 0.5, 0.0]), np.full(2, -1e3), np.full(2, 1e3), 0.1)
 
 
-def test_both_variants_equal_finite_horizon_lqr_on_a_linear_quadratic_problem() -> None:
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_both_variants_equal_finite_horizon_lqr_on_a_linear_quadratic_problem(solver: str) -> None:
     pb = linear_quadratic_problem()
-    plan = Planner(pb).solve(pb.x0)
+    plan = Planner(pb, solver).solve(pb.x0)
     dt = pb.model.dt
     A = np.eye(4) + dt * np.block([[np.zeros((2, 2)), np.eye(2)], [np.zeros((2, 2)), -0.3 * np.eye(2)]])
     B = dt * np.vstack([np.zeros((2, 2)), np.eye(2)])
@@ -102,9 +147,10 @@ def test_both_variants_equal_finite_horizon_lqr_on_a_linear_quadratic_problem() 
         P = Q + A.T @ P @ (A + B @ K_lqr[t])
     computer = GainComputer(pb)
     for variant in ("paper", "active-set"):
-        gains = computer.compute(plan.x, plan.u, variant)
+        gains = computer.compute(plan, variant)
         np.testing.assert_allclose(gains.K, K_lqr, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(gains.P[0], P, rtol=1e-9)
+        assert not gains.indefinite.any()
 
 
 def test_variants_differ_exactly_where_a_bound_is_active(car_paper: Replanning) -> None:
@@ -113,3 +159,29 @@ def test_variants_differ_exactly_where_a_bound_is_active(car_paper: Replanning) 
     assert active.active.any(), "car-paper saturates its speed on the nominal"
     np.testing.assert_array_equal(active.K[active.active], 0.0)
     assert np.abs(paper.K[active.active]).max() > 0.1
+
+
+def test_the_paper_gains_invert_an_indefinite_s_on_car_paper_and_the_active_set_ones_do_not(
+    car_paper: Replanning,
+) -> None:
+    """S_t = Q_uu over both controls is indefinite where the speed sits on its bound late in the
+    nominal: the paper's K_t is a saddle point there; on the free controls S_t stays definite."""
+    paper, active = car_paper.gains, planned("car-paper", "tpfc-active").gains
+    nodes = paper.indefinite_nodes
+    assert nodes and paper.min_eigenvalue[nodes].max() <= 0.0
+    assert np.nanmin(paper.min_eigenvalue) < -1000.0
+    assert all(active.active[t].any() for t in nodes), "indefinite only where a bound is active"
+    assert active.indefinite_nodes == []
+
+
+def test_gains_refuse_a_plan_solved_only_to_an_acceptable_level() -> None:
+    """An acceptable-level stop is a usable control sequence, not an optimum: no gains about it."""
+    pb = scenario("quadrotor").problem
+    loose = Planner(pb, "ipopt", tol=1e-14, options={"acceptable_iter": 1, "acceptable_tol": 1e-2})
+    plan = loose.solve(pb.x0, guess=(planned("quadrotor").nominal.x, planned("quadrotor").nominal.u))
+    assert plan.status == "Solved_To_Acceptable_Level" and not plan.optimal
+    with pytest.raises(NotOptimalError, match="Solved_To_Acceptable_Level"):
+        GainComputer(pb).compute(plan)
+    policy = TPFC(pb, (plan.x, plan.u), planner=loose)
+    with pytest.raises(NotOptimalError):
+        policy.plan(pb.x0)

@@ -1,14 +1,24 @@
-"""The planner on every bundled scenario, its warm start, its tail problems and its failures."""
+"""The planner on every bundled scenario and every backend, its warm start, its tail problems and
+its failures."""
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import pytest
 
 from tests.conftest import planned, scenario
-from tpfc.app.scenarios import bundled_names
-from tpfc.controllers.guess import initial_guess
-from tpfc.controllers.planner import ACCEPTED, Planner, PlanningError
+from tpfc.app.scenarios import ScenarioError, bundled_names, with_solver
+from tpfc.controllers.backends import SOLVERS
+from tpfc.controllers.planner import ACCEPTED, Plan, Planner, PlanningError
+
+
+@functools.cache
+def nominal_by(name: str, solver: str) -> Plan:
+    """The nominal that `solver` reaches from the scenario's guess."""
+    policy = planned(name)
+    return Planner(policy.problem, solver).solve(policy.problem.x0, guess=policy.guess)
 
 
 @pytest.mark.parametrize("name", bundled_names())
@@ -31,13 +41,34 @@ def test_trailers_paper_nominal_grazes_the_authors_ellipse_only_briefly() -> Non
     assert policy.problem.collisions(policy.nominal.x).sum() <= 8
 
 
-def test_tail_problem_from_the_nominal_reproduces_the_nominal_tail(car_paper) -> None:
-    """Bellman: re-solving from x̄_t at time t gives back (x̄, ū) from t on."""
-    nom = car_paper.nominal
-    tail = car_paper.planner.solve(nom.x[100], t0=100, warm=nom)
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("name", ["car-paper", "quadrotor"])
+def test_every_backend_reaches_ipopts_optimum_from_the_same_guess(name: str, solver: str) -> None:
+    reference, plan = nominal_by(name, "ipopt"), nominal_by(name, solver)
+    assert plan.solver == solver and plan.optimal
+    assert abs(plan.cost - reference.cost) <= 1e-4 * reference.cost
+    np.testing.assert_allclose(plan.u, reference.u, atol=1e-3)
+    np.testing.assert_allclose(
+        plan.lam_g, reference.lam_g, rtol=1e-3, atol=1e-3 * np.abs(reference.lam_g).max()
+    )
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_tail_problem_from_the_nominal_reproduces_the_nominal_tail(solver: str) -> None:
+    """Bellman: re-solving from x̄_t at time t, warm from the nominal, gives back (x̄, ū) from t on,
+    in a fraction of the nominal's iterations."""
+    nom = nominal_by("car-paper", solver)
+    tail = Planner(scenario("car-paper").problem, solver).solve(nom.x[100], t0=100, warm=nom)
     np.testing.assert_allclose(tail.u[100:], nom.u[100:], atol=1e-4)
     np.testing.assert_allclose(tail.x[100:], nom.x[100:], atol=1e-4)
-    assert tail.iterations < nom.iterations
+    assert tail.iterations <= nom.iterations // 4
+
+
+def test_shifted_dual_warm_start_resolves_the_nominal_tail_in_a_step_or_two(car_paper) -> None:
+    """The warm start is the nominal shifted to t0, multipliers included: at the nominal's own
+    state the tail problem is solved already, up to the barrier's last decrease."""
+    nom = car_paper.nominal
+    assert car_paper.planner.solve(nom.x[60], t0=60, warm=nom).iterations <= 3
 
 
 def test_warm_start_needs_fewer_iterations_than_a_cold_start_from_the_same_state(car_paper) -> None:
@@ -48,12 +79,19 @@ def test_warm_start_needs_fewer_iterations_than_a_cold_start_from_the_same_state
     assert warm.iterations < cold.iterations
 
 
-def test_solver_failure_is_an_error_carrying_ipopts_status() -> None:
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_solver_failure_is_an_error_carrying_the_status(solver: str) -> None:
     pb = scenario("car-paper").problem
-    guess = initial_guess(pb, seed=5, max_barrier=2000.0)
     with pytest.raises(PlanningError, match="Maximum_Iterations_Exceeded") as info:
-        Planner(pb, {"max_iter": 3}).solve(pb.x0, guess=guess)
+        Planner(pb, solver, max_iter=3).solve(pb.x0)
     assert info.value.status == "Maximum_Iterations_Exceeded"
+
+
+def test_unknown_solver_is_an_error_naming_those_offered() -> None:
+    with pytest.raises(ValueError, match="ipopt"):
+        Planner(scenario("quadrotor").problem, "snopt")
+    with pytest.raises(ScenarioError, match="ipopt"):
+        with_solver(scenario("quadrotor"), "snopt")
 
 
 def test_non_finite_start_state_is_refused_before_ipopt_runs(car_paper) -> None:

@@ -1,0 +1,97 @@
+"""NLP backends: the solvers a `Planner` can hand the transcribed problem to.
+
+`ipopt` is the reference (general sparse interior point, MUMPS). `fatrop` is an interior point
+method of the same family whose linear algebra is a Riccati recursion over the stages, found by
+CasADi's structure detection in the stage-interleaved NLP. Every backend returns its solution
+in CasADi's conventions (Lagrangian f + λᵀg, bound multipliers positive at an upper bound), and
+its status in Ipopt's vocabulary, so that plans from any backend mean the same thing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+Options = dict[str, Any]
+SUCCEEDED = "Solve_Succeeded"  # the tolerance met: the only status gains are computed about
+ACCEPTABLE = "Solved_To_Acceptable_Level"  # a usable control sequence, not an optimum
+
+
+def _ipopt_status(stats: dict[str, Any], max_iter: int) -> str:
+    return str(stats["return_status"])
+
+
+def _unified_status(stats: dict[str, Any], max_iter: int) -> str:
+    """Ipopt's name for what CasADi's unified status says (fatrop reports success or not)."""
+    if stats["success"]:
+        return SUCCEEDED
+    if stats["iter_count"] >= max_iter:
+        return "Maximum_Iterations_Exceeded"
+    return str(stats["unified_return_status"])
+
+
+@dataclass(frozen=True)
+class Backend:
+    """How to build and read one solver: its CasADi plugin, options for a cold and a warm start."""
+
+    name: str
+    plugin: str
+    cold: Options
+    warm: Options
+    scales_objective: bool  # False: the solver scales the objective itself (Ipopt)
+    warm_duals: bool  # the solver starts from given multipliers
+    status: Callable[[dict[str, Any], int], str]  # (stats, max_iter) -> Ipopt's name for the outcome
+    stagewise: bool = False  # needs CasADi's detection of the stages in the constraint Jacobian
+
+    def build(
+        self, nlp: dict[str, ca.SX], warm: bool, tol: float, max_iter: int, extra: Options
+    ) -> ca.Function:
+        """A compiled solver for `nlp`, with the tolerance and iteration cap every backend takes."""
+        opts = {**self.cold, **(self.warm if warm else {}), "tol": tol, "max_iter": max_iter, **extra}
+        casadi_opts: Options = {"print_time": False, self.plugin: opts}
+        if self.stagewise:
+            casadi_opts |= {"structure_detection": "auto", "equality": [True] * nlp["g"].shape[0]}
+        return ca.nlpsol(f"tpfc_{self.name}", self.plugin, nlp, casadi_opts)
+
+
+IPOPT = Backend(
+    name="ipopt",
+    plugin="ipopt",
+    cold={"print_level": 0, "sb": "yes"},
+    warm={
+        "warm_start_init_point": "yes",
+        "warm_start_bound_push": 1e-9,
+        "warm_start_mult_bound_push": 1e-9,
+        "warm_start_slack_bound_push": 1e-9,
+        "mu_init": 1e-5,
+    },
+    scales_objective=False,
+    warm_duals=True,
+    status=_ipopt_status,
+)
+
+FATROP = Backend(
+    name="fatrop",
+    plugin="fatrop",
+    cold={"print_level": 0},
+    warm={"mu_init": 1e-5, "bound_push": 1e-9, "bound_frac": 1e-9},
+    scales_objective=True,
+    warm_duals=False,  # fatrop initialises the multipliers itself (least squares)
+    status=_unified_status,
+    stagewise=True,
+)
+
+BACKENDS: dict[str, Backend] = {b.name: b for b in (IPOPT, FATROP) if ca.has_nlpsol(b.plugin)}
+SOLVERS: tuple[str, ...] = tuple(BACKENDS)
+DEFAULT_SOLVER = "ipopt"  # chosen by benchmarks/solvers.py (see its docstring for the rule)
+
+
+def backend(name: str) -> Backend:
+    """The backend of this name; ValueError naming those this CasADi build offers."""
+    try:
+        return BACKENDS[name]
+    except KeyError:
+        raise ValueError(f"unknown solver {name!r}; expected one of {', '.join(SOLVERS)}") from None
