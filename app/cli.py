@@ -90,20 +90,24 @@ def cmd_mc(args: argparse.Namespace) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> None:
+    from tpfc.app.limits import check_options
     from tpfc.app.report.plots import plot_run
     from tpfc.app.scenarios import load_scenario
 
+    check_options({"eps": args.eps, "seed": args.seed})
     sc = load_scenario(args.scenario)
     if args.link == "mavlink":
         from tpfc.app.mavlink.run import run_linked_episode
+        from tpfc.app.mavlink.shutdown import interruptible
 
         if args.plant != "physics":
             raise ValueError("--link mavlink drives the physics plant; use --link none for the model plant")
         if args.video is not None:
             raise ValueError("--video films the episode in this process: add --link none")
-        run = run_linked_episode(
-            sc, args.method, args.eps, args.seed, args.out, args.gcs, not args.realtime, args.signing_key
-        )
+        with interruptible():  # SIGTERM too stops both processes the way Ctrl-C does
+            run = run_linked_episode(
+                sc, args.method, args.eps, args.seed, args.out, args.gcs, not args.realtime, args.signing_key
+            )
     else:
         from tpfc.app.api import run_episode
 
@@ -121,9 +125,12 @@ def cmd_run(args: argparse.Namespace) -> None:
     )
     link = run.link_stats
     if link is not None and link.latency_median_s is not None and link.latency_p99_s is not None:
+        from tpfc.app.mavlink.sessions import newest
+
         print(
             f"link: state → control latency median {link.latency_median_s * 1e3:.2f} ms, "
-            f"p99 {link.latency_p99_s * 1e3:.2f} ms; dropped {link.dropped}; log {args.out / 'vehicle.tlog'}"
+            f"p99 {link.latency_p99_s * 1e3:.2f} ms; dropped {link.dropped}; "
+            f"log {newest(args.out, 'vehicle', '.tlog')}"
         )
     _write_json(args.json, summary)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -135,67 +142,16 @@ def cmd_run(args: argparse.Namespace) -> None:
     _write_json(args.out / "run.json", summary | {"x": ep.x[0], "u": ep.u[0]})
 
 
-def _signing_key(path: Path | None) -> bytes | None:
-    from tpfc.app.mavlink.link import read_key
-
-    return None if path is None else read_key(path)
-
-
 def cmd_sim(args: argparse.Namespace) -> None:
-    from tpfc.app.mavlink.frames import parse_origin
-    from tpfc.app.mavlink.link import Link, Tlog, parse_address
-    from tpfc.app.mavlink.vehicle import COMPONENT, SYSTEM, SimOptions, Vehicle
-    from tpfc.app.scenarios import load_scenario
+    from tpfc.app.mavlink.serve import serve_vehicle
 
-    if args.speed is not None and not args.speed > 0:
-        raise ValueError(f"--speed must be positive, got {args.speed}")
-    sc = load_scenario(args.scenario)
-    key = _signing_key(args.signing_key)
-    gcs_address = None if args.gcs == "none" else parse_address(args.gcs)
-    companion_address = parse_address(args.companion)
-    opts = SimOptions(
-        lockstep=args.lockstep,
-        speed=args.speed,
-        eps=args.eps,
-        friction=args.friction,
-        seed=args.seed,
-        timeout=args.failsafe_timeout,
-        origin=parse_origin(args.origin),
-        episodes=args.episodes,
-        out=args.out,
-    )
-    tlog = Tlog(args.out / "vehicle.tlog")
-    gcs = None if gcs_address is None else Link(gcs_address, SYSTEM, COMPONENT, key, tlog, link_id=0)
-    companion = Link(companion_address, SYSTEM, COMPONENT, key, tlog, link_id=1)
-    print(
-        f"tpfc sim: {sc.name} ({sc.problem.model.name}), GCS {args.gcs}, companion {args.companion}, "
-        f"{'lockstep' if args.lockstep else 'real time'}, signing {'on' if key else 'off'}, log {args.out}",
-        file=sys.stderr,
-        flush=True,
-    )
-    try:
-        Vehicle(sc, gcs, companion, opts).run()
-    finally:
-        tlog.close()
+    serve_vehicle(args)
 
 
 def cmd_control(args: argparse.Namespace) -> None:
-    from tpfc.app.mavlink.link import COMPANION_ID, Link, Tlog, parse_address
+    from tpfc.app.mavlink.serve import serve_companion  # light: it prints its port before planning
 
-    address = parse_address(args.connect)
-    tlog = Tlog(args.tlog) if args.tlog else None
-    link = Link(address, *COMPANION_ID, _signing_key(args.signing_key), tlog, link_id=2)
-    if address.mode == "udpin":
-        print(f"listening on {link.bound}", flush=True)  # before the solver imports: `tpfc run` waits
-    from tpfc.app.mavlink.companion import Companion, ControlOptions
-    from tpfc.app.scenarios import load_scenario
-
-    opts = ControlOptions(method=args.method, arm=args.arm, episodes=args.episodes, out=args.out)
-    try:
-        Companion(load_scenario(args.scenario), link, opts).run()
-    finally:
-        if tlog is not None:
-            tlog.close()
+    serve_companion(args)
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
@@ -318,7 +274,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--failsafe-timeout", type=float, default=3.0, help="initial FS_TIMEOUT, seconds")
     s.add_argument("--origin", default="47.397742,8.545594,488", help="LAT,LON,ALT of the local origin")
     s.add_argument("--episodes", type=int, help="exit after this many episodes (default: serve forever)")
-    s.add_argument("--out", type=Path, default=Path("out/sim"), help="vehicle.tlog and episode-NNN.json")
+    s.add_argument("--out", type=Path, default=Path("out/sim"), help="vehicle[-NNN].tlog, episode-NNN.json")
+    s.add_argument("--tlog-unheard", action="store_true", help="also log what goes to a silent peer")
     s.set_defaults(func=cmd_sim)
 
     s = sub.add_parser("control", help="the policy as a MAVLink companion of a vehicle")
@@ -328,8 +285,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--signing-key", type=Path)
     s.add_argument("--arm", action="store_true", help="arm the vehicle once planned")
     s.add_argument("--episodes", type=int, help="exit after this many episodes")
-    s.add_argument("--out", type=Path, help="directory for companion-NNN.json")
-    s.add_argument("--tlog", type=Path, help="log the companion's link here")
+    s.add_argument("--out", type=Path, help="directory for companion-NNN.json (numbered on)")
+    s.add_argument("--tlog", type=Path, help="log the companion's link here (FILE-NNN if it exists)")
     s.set_defaults(func=cmd_control)
 
     s = sub.add_parser("sweep", help="methods × noise grid × runs into a resumable SQLite store")
@@ -368,9 +325,11 @@ def main(argv: list[str] | None = None) -> int:
     except handled as err:
         print(f"tpfc: error: {err}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("tpfc: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        from tpfc.app.mavlink.shutdown import exit_status, signal_name
+
+        print(f"tpfc: interrupted ({signal_name(err)})", file=sys.stderr)
+        return exit_status(err)
     return 0
 
 

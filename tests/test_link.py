@@ -224,3 +224,24 @@ def test_long_status_texts_travel_in_chunks_and_short_ones_whole() -> None:
     wire = [bytes(c.pack(mav))[11:61].split(b"\0")[0] for c in chunks]
     assert b"".join(wire).decode() == text and all(part.decode() for part in wire)  # whole characters
     assert {c.id for c in chunks} == {7} and [c.chunk_seq for c in chunks] == list(range(len(chunks)))
+
+
+def test_the_tlog_keeps_what_is_sent_to_nobody_only_when_asked_and_never_truncates(tmp_path: Path) -> None:
+    path = tmp_path / "v.tlog"
+    path.write_bytes(b"")
+    for unheard in (False, True):
+        tlog = Tlog(path)
+        tlog.unheard = unheard
+        nobody = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        nobody.bind(("127.0.0.1", 0))  # a ground-station port nobody reads or answers from
+        link = Link(Address("udpout", "127.0.0.1", nobody.getsockname()[1]), 1, 1, tlog=tlog)
+        for _ in range(10):
+            link.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"idle telemetry")
+        tlog.close()
+        link.close()
+        nobody.close()
+    log = mavutil.mavlink_connection(str(path))
+    count = 0
+    while log.recv_match() is not None:
+        count += 1
+    assert count == 10  # the second session's ten, after the first session's none

@@ -90,11 +90,16 @@ def flight(
                       *sim_args, stderr=subprocess.DEVNULL)  # fmt: skip
         yield vehicle, companion
     finally:
-        for proc in (companion, vehicle):
-            if proc is not None and proc.poll() is None:
-                proc.kill()
-            if proc is not None:
-                proc.wait(timeout=30)
+        reap(companion, vehicle)
+
+
+def reap(*procs: subprocess.Popen[str] | None) -> None:
+    """Kill whichever of `procs` still runs, and wait for each (bounded)."""
+    for proc in procs:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+        if proc is not None:
+            proc.wait(timeout=30)
 
 
 def run_car(out: Path, *extra: str) -> subprocess.Popen[str]:

@@ -9,7 +9,9 @@ vehicle's `CFG_REV`; the vehicle refuses to arm otherwise). Armed, it answers ev
 (NAMED_VALUE_FLOAT `COST_FRAC`) and replans (STATUSTEXT). Nothing of `physics/` is imported.
 
 The link work is `VehicleClient`'s; this module is the episodes: what to plan for, when to arm,
-how to fly, what to record. It uses a policy through the `Policy` protocol alone.
+how to fly, what to record. It uses a policy through the `Policy` protocol alone. It flies only
+the scenario the vehicle has (`scenario_id`), and an episode cut short (SIGINT, SIGTERM, the
+vehicle lost) is recorded as such before the error goes on up.
 """
 
 from __future__ import annotations
@@ -24,7 +26,10 @@ from pymavlink.dialects.v20 import common as mavlink
 from tpfc.app.guessing import scenario_guess
 from tpfc.app.jsonio import write_json
 from tpfc.app.kinds import vehicle_kind
+from tpfc.app.mavlink import scenario_id
 from tpfc.app.mavlink.link import Link
+from tpfc.app.mavlink.sessions import claim
+from tpfc.app.mavlink.shutdown import signal_name
 from tpfc.app.mavlink.telemetry import STATE_ARRAY
 from tpfc.app.mavlink.vehicle_client import LinkTimeoutError, VehicleClient
 from tpfc.app.methods import make_policy
@@ -32,6 +37,7 @@ from tpfc.app.scenarios import Scenario, with_overrides
 from tpfc.controllers.guess import GuessError
 from tpfc.controllers.planner import PlanningError
 from tpfc.controllers.policy import Policy
+from tpfc.controllers.problem import Problem
 
 VEHICLE_SILENCE_S = 5.0  # no message from the vehicle this long in an episode → give up
 ARM_WAIT_S = 1.0  # how long one round waits for the vehicle to report itself armed
@@ -60,13 +66,15 @@ class Companion:
         self.vehicle = VehicleClient(link, opts.quiet)
         self.kind = vehicle_kind(sc.problem.model.name)
         self.armed_for = -1  # the configuration revision last flown
-        self.episodes_done = 0
+        self.episodes_done = self.failed = 0
         self.plans: dict[tuple[bytes, bytes, bytes, float], tuple[Scenario, Policy]] = {}
+        self.start, self.online, self.steps = 0.0, 0.0, 0  # of the episode flying now
 
     def run(self) -> None:
         self.plan(self.sc)  # the scenario as it stands, while the vehicle starts up
         v = self.vehicle
         v.await_heartbeat(self.opts.wait_s)
+        self._check_scenario()
         ready, tried = None, None
         while self.opts.episodes is None or self.episodes_done < self.opts.episodes:
             if ready is None or v.plan_rev != v.cfg_rev:
@@ -81,6 +89,17 @@ class Companion:
                 self._await_arm()
                 continue
             self.fly(*ready)
+        if self.opts.episodes is not None and self.failed == self.opts.episodes:
+            raise RuntimeError(f"every one of the {self.failed} episodes failed (no step flown)")
+
+    def _check_scenario(self) -> None:
+        """Refuse a vehicle that flies another scenario (one that does not say is taken as is)."""
+        got = self.vehicle.scenario
+        if {scenario_id.SHAPE, scenario_id.DIGEST} <= got.keys():
+            why = scenario_id.mismatch(self.sc, got[scenario_id.SHAPE], got[scenario_id.DIGEST])
+            if why is not None:
+                self.vehicle.say(f"refused: {why}", mavlink.MAV_SEVERITY_ERROR)
+                raise ValueError(why)
 
     # --- configuration and planning -------------------------------------------------------
 
@@ -150,45 +169,60 @@ class Companion:
         sigma = np.maximum(np.abs(pb.u_lower), np.abs(pb.u_upper))
         policy.start(1)
         self.armed_for = v.plan_rev
-        start, online, steps, replans = time.monotonic(), 0.0, 0, 0
-        while v.armed:
-            if v.silent_s() > VEHICLE_SILENCE_S:
-                raise LinkTimeoutError(f"the vehicle fell silent for {VEHICLE_SILENCE_S:g} s mid-episode")
-            for msg in v.drain():
-                if msg.get_type() != "DEBUG_FLOAT_ARRAY" or msg.name != STATE_ARRAY or msg.array_id >= pb.N:
-                    continue
-                t, t0 = msg.array_id, time.perf_counter()
-                X = np.asarray(msg.data[: pb.model.nx], dtype=float)[None]
-                v.send_controls(msg.time_usec, policy.act(t, X)[0] / sigma)
-                online += time.perf_counter() - t0
-                steps += 1
-                n = int(policy.stats().replans[0])
-                if n > replans:
-                    replans = n
-                    v.say(f"replanned at step {t} ({n} so far)")
-                fraction = policy.cost_fraction(t, X) if t > 0 else None
-                if fraction is not None:
-                    v.send_cost_fraction(msg.time_usec, float(fraction[0]))
-            v.pump(0.2)
-        self._write(sc, policy, steps, online, time.monotonic() - start)
+        self.start, self.online, self.steps, replans = time.monotonic(), 0.0, 0, 0
+        try:
+            while v.armed:
+                replans = self._answer_states(pb, policy, sigma, replans)
+        except (KeyboardInterrupt, LinkTimeoutError) as err:
+            why = "vehicle lost" if isinstance(err, LinkTimeoutError) else f"interrupted ({signal_name(err)})"
+            v.say(f"episode {why}", mavlink.MAV_SEVERITY_CRITICAL)
+            self._write(sc, policy, why)
+            raise
+        self._write(sc, policy, "disarmed")
         self.episodes_done += 1
+        self.failed += self.steps == 0
 
-    def _write(self, sc: Scenario, policy: Policy, steps: int, online: float, wall: float) -> None:
+    def _answer_states(self, pb: Problem, policy: Policy, sigma: np.ndarray, replans: int) -> int:
+        """Answer the states queued now with controls; the replans so far."""
+        v = self.vehicle
+        if v.silent_s() > VEHICLE_SILENCE_S:
+            raise LinkTimeoutError(f"the vehicle fell silent for {VEHICLE_SILENCE_S:g} s mid-episode")
+        for msg in v.drain():
+            if msg.get_type() != "DEBUG_FLOAT_ARRAY" or msg.name != STATE_ARRAY or msg.array_id >= pb.N:
+                continue
+            t, t0 = msg.array_id, time.perf_counter()
+            X = np.asarray(msg.data[: pb.model.nx], dtype=float)[None]
+            v.send_controls(msg.time_usec, policy.act(t, X)[0] / sigma)
+            self.online += time.perf_counter() - t0
+            self.steps += 1
+            n = int(policy.stats().replans[0])
+            if n > replans:
+                replans = n
+                v.say(f"replanned at step {t} ({n} so far)")
+            fraction = policy.cost_fraction(t, X) if t > 0 else None
+            if fraction is not None:
+                v.send_cost_fraction(msg.time_usec, float(fraction[0]))
+        v.pump(0.2)
+        return replans
+
+    def _write(self, sc: Scenario, policy: Policy, end: str) -> None:
+        """The episode's record, numbered on from the records already in the folder."""
         if self.opts.out is None:
             return
         stats = policy.stats()
         write_json(
-            self.opts.out / f"companion-{self.episodes_done:03d}.json",
+            claim(self.opts.out, "companion"),
             {
                 "scenario": sc.name,
+                "end": end,
                 "method": self.opts.method,
                 "goal": sc.problem.cost.goal,
                 "nominal_cost": policy.nominal.cost,
                 "nominal_x": policy.nominal.x,
                 "nominal_u": policy.nominal.u,
-                "steps": steps,
-                "online_s": online,
-                "wall_time_s": wall,
+                "steps": self.steps,
+                "online_s": self.online,
+                "wall_time_s": time.monotonic() - self.start,
                 "replans": int(stats.replans[0]),
                 "replan_failures": int(stats.replan_failures[0]),
                 "dropped": dict(self.vehicle.link.dropped),

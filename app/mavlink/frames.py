@@ -8,7 +8,7 @@ configurable origin (adequate over the few hundred metres a scenario spans).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -78,6 +78,10 @@ class Pose:
     quaternion: np.ndarray  # (w, x, y, z), body FRD → world NED
     euler: np.ndarray  # roll, pitch, yaw (ZYX), NED/FRD
     rates: np.ndarray  # body FRD
+
+    def standing(self) -> Pose:
+        """The same pose at rest: a world that does not step does not move."""
+        return replace(self, velocity=np.zeros(3), rates=np.zeros(3))
 
 
 def pose_from_enu(

@@ -18,17 +18,20 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO, Protocol, TextIO
 
 from pymavlink.dialects.v20 import common as mavlink
+
+from tpfc.app import limits
 
 # MAVLink signing timestamps count 10 µs units since 2015-01-01 00:00:00 UTC
 _SIGNING_EPOCH = 1420070400
 _REPLAY_WINDOW = 6_000_000  # a new stream may start at most one minute behind our clock
 REJECT_LOG_BYTES = 50_000_000
 PEER_SILENCE_S = 5.0
+LOOPBACK = ("127.0.0.1", "localhost")
 # (system, component) of the two endpoints, as PX4 numbers an autopilot and its onboard computer
 VEHICLE_ID = (1, mavlink.MAV_COMP_ID_AUTOPILOT1)
 COMPANION_ID = (1, mavlink.MAV_COMP_ID_ONBOARD_COMPUTER)
@@ -36,29 +39,32 @@ COMPANION_ID = (1, mavlink.MAV_COMP_ID_ONBOARD_COMPUTER)
 
 @dataclass(frozen=True)
 class Address:
-    """`udpin:HOST:PORT` (listen, answer the last sender) or `udpout:HOST:PORT` (send there)."""
+    """`udpin:HOST:PORT` (listen, answer the last sender) or `udpout:HOST:PORT` (send there);
+    `option` is the command-line option it came from, for errors that name it."""
 
     mode: str
     host: str
     port: int
+    option: str = field(default="", compare=False)
 
     def __str__(self) -> str:
         return f"{self.mode}:{self.host}:{self.port}"
 
+    @property
+    def where(self) -> str:
+        return f"{self.option} {self}" if self.option else str(self)
 
-def parse_address(text: str) -> Address:
+
+def parse_address(text: str, option: str = "") -> Address:
     """Parse a link URL; `udp:` is `udpin:` as in MAVProxy and mavutil."""
+    where = f"{option} {text}" if option else f"link URL {text!r}"
     parts = text.split(":")
     if len(parts) != 3 or parts[0] not in ("udpin", "udpout", "udp"):
-        raise ValueError(f"link URL {text!r}: expected udpin:HOST:PORT or udpout:HOST:PORT")
+        raise ValueError(f"{where}: expected udpin:HOST:PORT or udpout:HOST:PORT")
     mode, host, port_text = parts
-    try:
-        port = int(port_text)
-    except ValueError:
-        raise ValueError(f"link URL {text!r}: port {port_text!r} is not a number") from None
-    if not 0 <= port < 65536 or (mode == "udpout" and port == 0):
-        raise ValueError(f"link URL {text!r}: port {port} out of range")
-    return Address("udpin" if mode == "udp" else mode, host or "127.0.0.1", port)
+    mode = "udpin" if mode == "udp" else mode
+    port = limits.port(port_text, where, listening=mode == "udpin")
+    return Address(mode, host or "127.0.0.1", port, option)
 
 
 def read_key(path: Path) -> bytes:
@@ -83,14 +89,20 @@ def signing_now() -> int:
 class Tlog:
     """A telemetry log: per message an 8-byte big-endian µs timestamp, then the message's bytes.
 
+    It holds every message received and every message sent to a peer heard in the last
+    PEER_SILENCE_S; what goes to nobody (a ground-station port nobody listens on, mostly idle
+    telemetry) is not kept unless `unheard` is set. It is opened for appending, never truncated.
+
     pymavlink's log reader loses its place on bytes that are not a message, so the datagrams a
     link drops go beside it, to `NAME.rejected.jsonl` (time, sender, reasons, hex bytes; at most
     REJECT_LOG_BYTES, then only counted): together the two hold every byte received."""
 
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.file: BinaryIO = path.open("wb")
+        self.path = path
+        self.file: BinaryIO = path.open("ab")  # never truncates: an earlier session's log stays
         self.rejected_path = path.with_suffix(".rejected.jsonl")
+        self.unheard = False  # also log what is sent to a peer not heard for PEER_SILENCE_S
         self.rejected: TextIO | None = None
         self.rejected_bytes = 0
 
@@ -102,7 +114,7 @@ class Tlog:
         if self.rejected_bytes > REJECT_LOG_BYTES:
             return
         if self.rejected is None:
-            self.rejected = self.rejected_path.open("w")
+            self.rejected = self.rejected_path.open("a")
         line = json.dumps({"t": time.time(), "from": f"{sender[0]}:{sender[1]}", "reasons": reasons,
                            "hex": data.hex()})  # fmt: skip
         self.rejected.write(line + "\n")
@@ -201,13 +213,17 @@ class Link:
         link_id: int = 0,
     ) -> None:
         self.address, self.key, self.tlog = address, key, tlog
+        self.peer: tuple[str, int] | None = None
+        if address.mode == "udpout":
+            self.peer = (limits.host(address.host, address.where), address.port)
+        host = address.host if address.mode == "udpin" else "127.0.0.1" if address.host in LOOPBACK else ""
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        if address.mode == "udpin":
-            self.sock.bind((address.host, address.port))
-            self.peer: tuple[str, int] | None = None
-        else:
-            self.sock.bind(("127.0.0.1" if address.host in ("127.0.0.1", "localhost") else "", 0))
-            self.peer = (socket.gethostbyname(address.host), address.port)
+        try:
+            self.sock.bind((host, address.port if address.mode == "udpin" else 0))
+        except OSError as err:
+            self.sock.close()
+            what = f"port {address.port} on {address.host}" if address.mode == "udpin" else "a local port"
+            raise OSError(f"{address.where}: cannot bind {what}: {err.strerror}") from None
         self.peer_heard = -float("inf")
         self.sock.setblocking(False)
         self.mav = _Mavlink(self, system, component)  # encodes; `write` below sends
@@ -233,8 +249,8 @@ class Link:
         """Called by pymavlink's `*_send`; also forwards raw messages of another link."""
         if self.peer is None:
             return  # an udpin link answers only once somebody has spoken
-        if self.tlog is not None:
-            self.tlog.write(buf)
+        if self.tlog is not None and (self.tlog.unheard or self.heard()):
+            self.tlog.write(buf)  # what nobody listens to is not kept (idle telemetry, mostly)
         try:
             self.sock.sendto(bytes(buf), self.peer)
         except OSError:  # nobody listening, a full buffer, no route: UDP is best effort
@@ -272,11 +288,15 @@ class Link:
         if self.tlog is not None:
             self.tlog.reject(sender, [reason], data)
 
+    def heard(self) -> bool:
+        """The peer has spoken in the last PEER_SILENCE_S (somebody listens)."""
+        return time.monotonic() - self.peer_heard < PEER_SILENCE_S
+
     def _from_peer(self, sender: tuple[str, int]) -> bool:
         """An `udpout` link hears only the address it sends to; an `udpin` link, once a sender of
         acceptable messages has become its peer, only that peer until it has been silent for
         PEER_SILENCE_S (so a restarted peer can take its place)."""
-        if self.address.mode == "udpout" or time.monotonic() - self.peer_heard < PEER_SILENCE_S:
+        if self.address.mode == "udpout" or self.heard():
             return sender == self.peer
         return True
 

@@ -1,6 +1,7 @@
 """The vehicle's tunables, served by the MAVLink parameter protocol.
 
-Each parameter has a range and a rule for when it may change; a set outside either is refused
+Each parameter has a range (the simulator's tunables from `tpfc.app.limits`, the table the
+command line checks too) and a rule for when it may change; a set outside either is refused
 with the reason. Control bounds may be tightened but never widened past the scenario's (the
 URDF's actuators and the planner's problem are sized for them); the control period is the
 model's time step and is read-only. Noise, friction and seed take effect at the next arming.
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tpfc.app.limits import LIMITS, Limit
 from tpfc.app.scenarios import Scenario
 
 
@@ -19,17 +21,21 @@ from tpfc.app.scenarios import Scenario
 class Param:
     name: str
     value: float
-    lower: float
-    upper: float
+    limit: Limit  # its range: the one table's for the simulator's tunables
     doc: str
     read_only: bool = False
     disarmed_only: bool = True
     planning: bool = False  # the companion must re-plan when it changes
-    whole: bool = False
 
 
 class ParamError(ValueError):
     """A refused PARAM_SET; the message says why."""
+
+
+def _tunable(key: str, value: float, doc: str, **rules: bool) -> Param:
+    limit = LIMITS[key]
+    assert limit.param is not None
+    return Param(limit.param, float(value), limit, doc, **rules)
 
 
 class Params:
@@ -37,37 +43,25 @@ class Params:
 
     def __init__(self, sc: Scenario, eps: float, friction: float, seed: int, timeout: float) -> None:
         pb = sc.problem
+        dt = Limit("CTL_PERIOD", "CTL_PERIOD", pb.model.dt, pb.model.dt, "s")
         table = [
-            Param("TPFC_EPS", eps, 0.0, 1.0, "actuator noise level ε (σ = max |bound|)"),
-            Param("SIM_FRICTION", friction, 0.05, 2.0, "ground and obstacle friction μ"),
-            Param("SIM_SEED", float(seed), 0.0, 2.0**24, "seed of the actuator noise", whole=True),
-            Param(
-                "FS_TIMEOUT",
-                timeout,
-                0.05,
-                60.0,
-                "armed with no control this long (s) → failsafe",
-                disarmed_only=False,
-            ),
-            Param(
-                "TPFC_REPLAN_THR",
-                sc.spec.replan.threshold,
-                0.0,
-                100.0,
-                "replan threshold on the cost fraction",
-                planning=True,
-            ),
-            Param("CTL_PERIOD", pb.model.dt, pb.model.dt, pb.model.dt, "control period (s)", read_only=True),
-        ]
+            _tunable("eps", eps, "actuator noise level ε (σ = max |bound|)"),
+            _tunable("friction", friction, "ground and obstacle friction μ"),
+            _tunable("seed", seed, "seed of the actuator noise"),
+            _tunable("failsafe_timeout", timeout, "armed with no control this long (s) → failsafe",
+                     disarmed_only=False),
+            _tunable("replan_threshold", sc.spec.replan.threshold, "replan threshold on the cost fraction",
+                     planning=True),
+            Param("CTL_PERIOD", pb.model.dt, dt, "control period (s)", read_only=True),
+        ]  # fmt: skip
         for i, (lo, hi) in enumerate(zip(pb.u_lower, pb.u_upper, strict=True)):
             mid = 0.5 * (lo + hi)
             name = pb.model.control_names[i]
-            table.append(
-                Param(f"CTL_U{i}_MIN", float(lo), float(lo), mid, f"lower bound of {name}", planning=True)
-            )
-            table.append(
-                Param(f"CTL_U{i}_MAX", float(hi), mid, float(hi), f"upper bound of {name}", planning=True)
-            )
+            for end, value, span in (("MIN", lo, (lo, mid)), ("MAX", hi, (mid, hi))):
+                key = f"CTL_U{i}_{end}"
+                limit = Limit(key, key, float(span[0]), float(span[1]))
+                doc = f"{'lower' if end == 'MIN' else 'upper'} bound of {name}"
+                table.append(Param(key, float(value), limit, doc, planning=True))
         self.table = table
         self.index = {p.name: i for i, p in enumerate(table)}
         self.nu = pb.model.nu
@@ -88,12 +82,11 @@ class Params:
         p = self.table[self.index[name]]
         if p.read_only:
             raise ParamError(f"{name}: read-only")
-        if not np.isfinite(value) or not p.lower <= value <= p.upper:
-            raise ParamError(f"{name}: {value:g} outside [{p.lower:g}, {p.upper:g}]")
+        why = p.limit.problem(value)
+        if why is not None:
+            raise ParamError(f"{name}: {why}")
         if armed and p.disarmed_only:
             raise ParamError(f"{name}: can only change while disarmed")
-        if p.whole and value != int(value):
-            raise ParamError(f"{name}: {value:g} is not a whole number")
         if name.startswith("CTL_U"):
             i, other = int(name[5]), "MAX" if name.endswith("MIN") else "MIN"
             partner = self[f"CTL_U{i}_{other}"]

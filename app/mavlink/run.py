@@ -2,7 +2,9 @@
 
 The companion listens on an ephemeral port and prints it; the vehicle then sends to it. Both
 write their records into the output directory (the vehicle also the `.tlog` of every message it
-sent and received on both links), and this process reads them once both have exited.
+sent and received on both links), and this process reads them once both have exited: the
+records that were not there before, since every session numbers its files on from what is
+there (a fresh folder gets `episode-000.json`, `companion-000.json`, `vehicle.tlog`).
 """
 
 from __future__ import annotations
@@ -16,12 +18,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tpfc.app.mavlink.sessions import claim
+
 if TYPE_CHECKING:
     from tpfc.app.episode_run import EpisodeRun
     from tpfc.app.scenarios import Scenario
 
 LISTENING = "listening on "
 GRACE_S = 15.0  # the second process may take this long to finish after the first
+STOP_S = 10.0  # a process told to stop may take this long to record and close before it is killed
 
 
 class LinkedRunError(RuntimeError):
@@ -56,8 +61,7 @@ def run_linked_episode(
     from tpfc.app.experiments.runner import evaluate
 
     out.mkdir(parents=True, exist_ok=True)
-    for old in (*out.glob("episode-*.json"), *out.glob("companion-*.json")):
-        old.unlink()
+    before = set(out.glob("*-*.json"))
     signing = ["--signing-key", str(key)] if key is not None else []
     scenario = str(sc.path)
     companion = _cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario, "--method", method,
@@ -69,8 +73,8 @@ def run_linked_episode(
                     *(["--lockstep"] if lockstep else []), *signing)  # fmt: skip
 
     wall = _run_pair(companion, vehicle, out, timeout_s)
-    v = json.loads((out / "episode-000.json").read_text())
-    c = json.loads((out / "companion-000.json").read_text())
+    v = json.loads(_new_record(out, "episode", before).read_text())
+    c = json.loads(_new_record(out, "companion", before).read_text())
     if v["end"] != "completed":
         raise LinkedRunError(f"the episode ended early ({v['end']}) at step {v['steps']}; see {out}")
     X, U = np.array(v["x"], dtype=float)[None], np.array(v["u"], dtype=float)[None]
@@ -81,6 +85,14 @@ def run_linked_episode(
     return EpisodeRun(sc, method, "physics", "mavlink", eps, seed, batch, nominal, wall, stats)
 
 
+def _new_record(out: Path, stem: str, before: set[Path]) -> Path:
+    """The one `stem-NNN.json` this run wrote."""
+    new = sorted(set(out.glob(f"{stem}-*.json")) - before)
+    if len(new) != 1:
+        raise LinkedRunError(f"expected one new {stem} record in {out}, found {len(new)}")
+    return new[0]
+
+
 def _run_pair(
     companion: list[str], vehicle: Callable[[str], list[str]], out: Path, timeout_s: float
 ) -> float:
@@ -89,7 +101,7 @@ def _run_pair(
     Both are watched together: when one exits with an error, or one finishes and the other has
     not within GRACE_S, the other is stopped and the error names the one to blame."""
     start = time.monotonic()
-    logs = {"companion": out / "companion.log", "vehicle": out / "vehicle.log"}
+    logs = {name: claim(out, name, (".log",), plain_first=True) for name in ("companion", "vehicle")}
     procs: dict[str, subprocess.Popen[str]] = {}
     try:
         with logs["companion"].open("w") as err:
@@ -103,8 +115,13 @@ def _run_pair(
     finally:
         for proc in procs.values():
             if proc.poll() is None:
+                proc.terminate()  # SIGTERM: each records its episode so far and closes its files
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=STOP_S)
+            except subprocess.TimeoutExpired:
                 proc.kill()
-            proc.wait()
+                proc.wait()
             if proc.stdout is not None:
                 proc.stdout.close()
     return time.monotonic() - start

@@ -36,6 +36,11 @@ class Snapshot:
     sensors_ok: bool
     refused: int = 0  # messages dropped for their signature (unsigned, forged, replayed)
     malformed: int = 0  # malformed or truncated datagrams
+    armable: bool = False  # an arm command would be accepted now (SYS_STATUS's PREARM_CHECK)
+    home: Pose | None = None  # where the episode starts (HOME_POSITION)
+    in_air: bool = False
+    throttle: float = 0.0  # the first control's share of its bound
+    uid: bytes = bytes(18)
 
     @property
     def boot_ms(self) -> int:
@@ -48,12 +53,25 @@ def _f32(values: np.ndarray, size: int) -> list[float]:
     return out.tolist()
 
 
+SENSORS = (
+    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+)
+
+
 def sys_status(s: Snapshot) -> mavlink.MAVLink_message:
-    """Link health rides in the error counters: errors_count1 signature refusals, errors_count2
-    malformed datagrams, errors_comm both (each saturating at 65535)."""
-    sensors = mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    """The simulated sensors (gyro, accelerometer, magnetometer, GPS: what MAVSDK's health checks
+    read) are present and healthy while the state is finite; PREARM_CHECK is healthy exactly when
+    arming would be accepted (MAVSDK's `is_armable`), as PX4 sets it. Link health rides in the
+    error counters: errors_count1 signature refusals, errors_count2 malformed datagrams,
+    errors_comm both (each saturating at 65535)."""
+    sensors = SENSORS
     health = sensors if s.sensors_ok else 0
     health |= mavlink.MAV_SYS_STATUS_GEOFENCE  # no fence, so never in breach (MAVProxy reads this bit)
+    if s.armable:
+        health |= mavlink.MAV_SYS_STATUS_PREARM_CHECK
     refused, malformed = min(s.refused, 0xFFFF), min(s.malformed, 0xFFFF)
     total = min(s.refused + s.malformed, 0xFFFF)
     return mavlink.MAVLink_sys_status_message(

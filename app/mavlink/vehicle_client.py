@@ -1,7 +1,9 @@
 """The companion's side of the link: a client of one MAVLink vehicle, with no policy in it.
 
-It pumps the link (its own heartbeat and PLAN_REV every second; the vehicle's armed state and
-configuration revision from what it hears), keeps the rest for the code that waits on it, and
+It pumps the link (its own heartbeat and PLAN_REV every second; the vehicle's armed state,
+scenario and configuration revision from what it hears), keeps the rest for the code that waits
+on it, holds back what it says (STATUSTEXT) until the vehicle has been heard (a listening link
+has nobody to send to before), and
 asks with retries for what it needs: the parameter table, the goal (GPS_GLOBAL_ORIGIN and the
 mission's last waypoint). A command addressed to the companion (a GCS's, routed by the vehicle)
 is answered here: it takes none but a request for its heartbeat.
@@ -18,6 +20,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from tpfc.app.kinds import VehicleKind
+from tpfc.app.mavlink import scenario_id
 from tpfc.app.mavlink.frames import Origin
 from tpfc.app.mavlink.link import COMPANION_ID, VEHICLE_ID, Announcer, Link
 from tpfc.app.mavlink.telemetry import waypoint_goal
@@ -37,11 +40,20 @@ class VehicleClient:
 
     def __init__(self, link: Link, quiet: bool = False) -> None:
         self.link = link
-        self.say = Announcer(link.send, "tpfc control", quiet)
+        self.say = Announcer(self._tell, "tpfc control", quiet)
+        self.untold: list[mavlink.MAVLink_message] = []  # said before the vehicle was heard
         self.inbox: deque[mavlink.MAVLink_message] = deque(maxlen=INBOX)
         self.armed, self.seen, self.cfg_rev = False, -np.inf, -1  # cfg_rev −1: no heartbeat yet
+        self.scenario: dict[str, int] = {}  # the vehicle's SCN_SHAPE and SCN_HASH
         self.plan_rev = 0  # the configuration revision planned for, as PLAN_REV tells the vehicle
         self.next_heartbeat = 0.0
+
+    def _tell(self, msg: mavlink.MAVLink_message) -> None:
+        """Send now if the link has somebody to send to, else once the vehicle has been heard."""
+        if self.link.peer is None:
+            self.untold.append(msg)
+        else:
+            self.link.send(msg)
 
     def silent_s(self) -> float:
         """Seconds since the vehicle was last heard."""
@@ -77,7 +89,13 @@ class VehicleClient:
                 self.armed = armed
             elif kind == "NAMED_VALUE_INT" and msg.name == "CFG_REV":
                 self.cfg_rev = msg.value
+            elif kind == "NAMED_VALUE_INT" and msg.name in (scenario_id.SHAPE, scenario_id.DIGEST):
+                self.scenario[msg.name] = msg.value
             self.inbox.append(msg)
+        if self.untold and self.link.peer is not None:
+            for untold in self.untold:
+                self.link.send(untold)
+            self.untold.clear()
 
     def drain(self) -> Iterator[mavlink.MAVLink_message]:
         """The queued messages, oldest first, each taken off the queue."""

@@ -1,8 +1,11 @@
-"""The command protocol: COMMAND_LONG → COMMAND_ACK, COMMAND_INT refused, MAVLink FTP answered NAK.
+"""The command protocol: COMMAND_LONG and COMMAND_INT → COMMAND_ACK; MAVLink FTP answered NAK.
 
 Each command id has one handler returning its MAV_RESULT; the airborne kinds add NAV_TAKEOFF
 (= arm: the plan lifts off) and NAV_LAND. A parameter that is not finite, or not the whole
-number a command needs, is DENIED; an unknown command UNSUPPORTED.
+number a command needs, is DENIED; an unknown command UNSUPPORTED. A COMMAND_INT is handled as
+the COMMAND_LONG of the same command when that command takes no position and the sender says so
+with MAV_FRAME_MISSION, MAVLink's "not a coordinate frame" (its x, y, z are then param5–7);
+positions (reposition, orbit, set home) are not taken, in any frame.
 """
 
 from __future__ import annotations
@@ -14,10 +17,20 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from tpfc.app.kinds import VehicleKind
+from tpfc.app.mavlink.autopilot import OFFBOARD, mode_from_command
 from tpfc.app.mavlink.link import Endpoint, Handler
 from tpfc.app.mavlink.vehicle.streams import TelemetryScheduler
 
 FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 129, 7
+# commands that take no position: the ones a COMMAND_INT in MAV_FRAME_MISSION may carry
+FRAMELESS = frozenset({
+    mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+    mavlink.MAV_CMD_DO_SET_MODE,
+    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+    mavlink.MAV_CMD_REQUEST_MESSAGE,
+    mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+    mavlink.MAV_CMD_GET_HOME_POSITION,
+})  # fmt: skip
 
 
 def whole(value: float, upper: int) -> int | None:
@@ -43,16 +56,25 @@ Command = Callable[[Endpoint, mavlink.MAVLink_message], int]
 
 
 class CommandHandler:
-    """Answers every COMMAND_LONG with one COMMAND_ACK; keeps the custom mode DO_SET_MODE set."""
+    """Answers every command with one COMMAND_ACK; keeps the custom mode DO_SET_MODE set (PX4's
+    OFFBOARD at boot: the companion flies the vehicle)."""
 
     def __init__(self, kind: VehicleKind, autopilot: Autopilot, streams: TelemetryScheduler) -> None:
         self.autopilot, self.streams = autopilot, streams
-        self.custom_mode = 0
+        self.custom_mode = OFFBOARD
+        self.replies: list[mavlink.MAVLink_message] = []  # requested messages, sent after the ACK
         self.commands: dict[int, Command] = {
             mavlink.MAV_CMD_COMPONENT_ARM_DISARM: self._arm_disarm,
             mavlink.MAV_CMD_DO_SET_MODE: self._set_mode,
             mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_message_interval,
             mavlink.MAV_CMD_REQUEST_MESSAGE: self._request_message,
+            # the legacy requests, which MAVSDK and older ground stations still send
+            mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda link, msg: self._send(
+                mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+            ),
+            mavlink.MAV_CMD_GET_HOME_POSITION: lambda link, msg: self._send(
+                mavlink.MAVLINK_MSG_ID_HOME_POSITION
+            ),
         }
         if kind.airborne:
             self.commands[mavlink.MAV_CMD_NAV_TAKEOFF] = lambda link, msg: autopilot.arm()
@@ -66,18 +88,25 @@ class CommandHandler:
         }
 
     def _ack(self, link: Endpoint, msg: mavlink.MAVLink_message, result: int) -> None:
+        """The ACK, then what the command asked for (MAVSDK waits for the message after the ACK)."""
         link.send(
             mavlink.MAVLink_command_ack_message(
                 msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
             )
         )
+        for reply in self.replies:
+            link.send(reply)
+        self.replies.clear()
 
     def _on_command_long(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
         command = self.commands.get(msg.command)
         self._ack(link, msg, mavlink.MAV_RESULT_UNSUPPORTED if command is None else command(link, msg))
 
     def _on_command_int(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
-        self._ack(link, msg, mavlink.MAV_RESULT_UNSUPPORTED)  # this vehicle takes COMMAND_LONG
+        command = self.commands.get(msg.command) if msg.command in FRAMELESS else None
+        if command is None or msg.frame != mavlink.MAV_FRAME_MISSION:
+            return self._ack(link, msg, mavlink.MAV_RESULT_UNSUPPORTED)
+        self._ack(link, msg, command(link, msg))  # they read param1–3, which both messages carry
 
     def _arm_disarm(self, link: Endpoint, msg: mavlink.MAVLink_message) -> int:
         arm = whole(msg.param1, 1)
@@ -89,7 +118,8 @@ class CommandHandler:
         mode = whole(msg.param2, 0xFFFFFFFF)
         if mode is None:
             return mavlink.MAV_RESULT_DENIED
-        self.custom_mode = mode  # recorded and shown in HEARTBEAT; the vehicle has one way to fly
+        # recorded and shown in HEARTBEAT; the vehicle has one way to fly
+        self.custom_mode = mode_from_command(mode, msg.param3)
         return mavlink.MAV_RESULT_ACCEPTED
 
     def _set_message_interval(self, link: Endpoint, msg: mavlink.MAVLink_message) -> int:
@@ -100,10 +130,14 @@ class CommandHandler:
         if mid == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
             self.autopilot.heartbeat()
             return mavlink.MAV_RESULT_ACCEPTED
+        return self._send(mid)
+
+    def _send(self, mid: int | None) -> int:
+        """The message `mid` now, to who asked; UNSUPPORTED if this vehicle has no such message."""
         reply = self.streams.request(mid)
         if reply is None:
             return mavlink.MAV_RESULT_UNSUPPORTED
-        link.send(reply)
+        self.replies.append(reply)
         return mavlink.MAV_RESULT_ACCEPTED
 
     def _on_file_transfer_protocol(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:

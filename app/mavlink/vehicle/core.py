@@ -17,20 +17,23 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from tpfc.app.experiments.physics_plant import physics_specs
 from tpfc.app.kinds import vehicle_kind
+from tpfc.app.mavlink import autopilot, scenario_id
 from tpfc.app.mavlink.failsafe import LANDED_Z_M, hover_land_control, stop_control
 from tpfc.app.mavlink.frames import Origin, model_pose
 from tpfc.app.mavlink.link import VEHICLE_ID, Announcer, Endpoint, Link
 from tpfc.app.mavlink.mission import MissionServer
 from tpfc.app.mavlink.params import Params
+from tpfc.app.mavlink.shutdown import signal_name
 from tpfc.app.mavlink.telemetry import Snapshot, state_array
 from tpfc.app.mavlink.vehicle.arming import Arming, Cause, Clock, Do
+from tpfc.app.mavlink.vehicle.boot_clock import BootClock
 from tpfc.app.mavlink.vehicle.commands import CommandHandler
 from tpfc.app.mavlink.vehicle.offboard import ControlInput
 from tpfc.app.mavlink.vehicle.param_server import ParamServer
 from tpfc.app.mavlink.vehicle.prearm import PrearmCheck
 from tpfc.app.mavlink.vehicle.recorder import EpisodeRecorder
 from tpfc.app.mavlink.vehicle.router import Router
-from tpfc.app.mavlink.vehicle.streams import TelemetryScheduler, heartbeat
+from tpfc.app.mavlink.vehicle.streams import VEHICLE_STREAMS, TelemetryScheduler, heartbeat
 from tpfc.app.scenarios import Scenario, with_overrides
 from tpfc.physics.plant import PhysicsPlant
 from tpfc.physics.vehicles import Quadrotor
@@ -53,6 +56,7 @@ class SimOptions:
     episodes: int | None = None  # stop after this many; None: serve until interrupted
     out: Path = Path("out/sim")
     quiet: bool = False
+    session: str = ""  # the session's log, named in its episode records
 
 
 class Vehicle:
@@ -68,9 +72,13 @@ class Vehicle:
         self.params = Params(sc, opts.eps, opts.friction, opts.seed, opts.timeout)
         self.origin = Origin.from_ints(*opts.origin.to_ints())  # exactly what GPS_GLOBAL_ORIGIN says
         self.nu, self.dt = sc.problem.model.nu, sc.problem.model.dt
-        self.started, self.next_heartbeat = clock(), 0.0
+        self.next_heartbeat = 0.0
         self.announce = Announcer(self._broadcast, "tpfc sim", opts.quiet)
-        self.clock_us = 0  # simulation time, continuing across episodes
+        self.boot = BootClock(clock)  # every time field: simulation time armed, monotonic between
+        self.scenario = (scenario_id.shape(sc), scenario_id.digest(sc))
+        self.uid = autopilot.uid(self.kind.name)
+        start = sc.problem.x0
+        self.home = model_pose(self.kind.name, start, start, self.dt).standing()
         self.plant = self._build_plant(sc)
         self.x = self.x_prev = self.plant.reset([opts.seed, 0])
         self.applied = np.zeros(self.nu)
@@ -88,14 +96,17 @@ class Vehicle:
             timeout=lambda: self.params["FS_TIMEOUT"],
         )
         self.prearm = PrearmCheck(companion, clock)
-        self.streams = TelemetryScheduler(self._snapshot)
+        self.streams = TelemetryScheduler(self._snapshot, VEHICLE_STREAMS)
         self.commands = CommandHandler(self.kind, self, self.streams)
         self.mission = MissionServer(sc, self.origin, self.announce, self.prearm.reconfigured, armed, clock)
         named: dict[str, Endpoint] = {"gcs": gcs} if gcs is not None else {}
         named["companion"] = companion
-        self.recorder = EpisodeRecorder(sc.name, opts.out, opts.lockstep, self.params, named, clock)
+        self.recorder = EpisodeRecorder(
+            sc.name, opts.out, opts.lockstep, self.params, named, clock, opts.session
+        )
         services = (
-            ParamServer(self.params, armed, self.announce, self._broadcast, self.prearm.reconfigured),
+            self.boot,
+            ParamServer(self.params, armed, self.announce, self._broadcast, self.prearm.reconfigured, clock),
             self.commands,
             self.mission,
             self.prearm,
@@ -106,7 +117,8 @@ class Vehicle:
     # --- the loop -------------------------------------------------------------------------
 
     def run(self) -> None:
-        """Serve until `opts.episodes` episodes have ended (or forever); Ctrl-C keeps the episode."""
+        """Serve until `opts.episodes` episodes have ended (or forever). SIGINT or SIGTERM ends the
+        episode in progress as interrupted (recorded, disarmed, announced) before it goes on up."""
         try:
             while self.opts.episodes is None or self.recorder.done < self.opts.episodes:
                 now = self.clock()
@@ -118,9 +130,8 @@ class Vehicle:
                     for msg in link.receive():
                         self.router.route(link, msg)
                 self.tick()
-        except KeyboardInterrupt:
-            if self.recorder.current is not None:
-                self._end_episode("interrupted")
+        except KeyboardInterrupt as err:
+            self.shut_down(signal_name(err))
             raise
         finally:
             self.plant.close()
@@ -132,7 +143,7 @@ class Vehicle:
             self.heartbeat()
             self.next_heartbeat = now + 1.0
         if not self.arming.armed:
-            self._telemetry(now - self.started)
+            self._telemetry()
             return
         do = self.arming.tick()
         if do is Do.FAILSAFE:
@@ -154,34 +165,48 @@ class Vehicle:
             link.send(msg)
 
     def heartbeat(self) -> None:
-        """HEARTBEAT and the configuration revision the companion must plan for, to both links."""
+        """HEARTBEAT, the scenario flown and the configuration revision the companion must plan
+        for (after the scenario, so a companion that knows the revision knows the scenario)."""
         self._broadcast(heartbeat(self.kind.mav_type, self.arming.state, self.commands.custom_mode))
-        boot_ms = int((self.clock() - self.started) * 1000) & 0xFFFFFFFF
-        self._broadcast(mavlink.MAVLink_named_value_int_message(boot_ms, b"CFG_REV", self.prearm.cfg_rev))
+        boot_ms = self.boot.now_us() // 1000 & 0xFFFFFFFF
+        values = ((scenario_id.SHAPE, self.scenario[0]), (scenario_id.DIGEST, self.scenario[1]),
+                  ("CFG_REV", self.prearm.cfg_rev))  # fmt: skip
+        for name, value in values:
+            self._broadcast(mavlink.MAVLink_named_value_int_message(boot_ms, name.encode(), value))
 
     def _snapshot(self) -> Snapshot:
-        vehicle = self.plant.vehicle
+        """The vehicle now; disarmed or landed the world stands, so it reports no motion or output."""
+        vehicle, standing = self.plant.vehicle, not self.arming.armed
+        pose = model_pose(self.kind.name, self.x, self.x_prev, self.dt)
+        rotors = np.asarray(vehicle.speeds) if isinstance(vehicle, Quadrotor) else None
+        lo, hi = self.params.bounds()
         return Snapshot(
-            time_usec=self.clock_us,
+            time_usec=self.boot.now_us(),
             step=self.recorder.steps,
             x=self.x,
-            pose=model_pose(self.kind.name, self.x, self.x_prev, self.dt),
-            applied=self.applied,
-            rotor_speeds=np.asarray(vehicle.speeds) if isinstance(vehicle, Quadrotor) else None,
+            pose=pose.standing() if standing else pose,
+            applied=np.zeros(self.nu) if standing else self.applied,
+            rotor_speeds=None if rotors is None else rotors * (not standing),
             origin=self.origin,
             sensors_ok=bool(np.all(np.isfinite(self.x))),
             refused=sum(lk.dropped[r] for lk in self.links for r in SIGNATURE_DROPS),
             malformed=sum(lk.dropped[r] for lk in self.links for r in PARSE_DROPS),
+            armable=not standing or self.prearm.problem() is None,
+            home=self.home,
+            in_air=self.kind.airborne and not standing and bool(self.x[2] > LANDED_Z_M),
+            throttle=0.0 if standing else abs(float(self.applied[0])) / max(abs(lo[0]), abs(hi[0])),
+            uid=self.uid,
         )
 
-    def _telemetry(self, clock: float) -> None:
-        for msg in self.streams.due(clock):
+    def _telemetry(self) -> None:
+        for msg in self.streams.due(self.boot.now_us() * 1e-6):
             self._broadcast(msg)
 
     def _send_state(self) -> None:
         """The model state for the companion: in lockstep the vehicle now waits for its control."""
-        self._broadcast(state_array(self._snapshot()))
-        self.arming.state_sent(self.clock_us)
+        snap = self._snapshot()
+        self._broadcast(state_array(snap))
+        self.arming.state_sent(snap.time_usec)
 
     # --- episodes -------------------------------------------------------------------------
 
@@ -204,10 +229,11 @@ class Vehicle:
         self.applied = np.zeros(self.nu)
         self.recorder.start(sc, self.x)
         self.arming.arm()
+        self.boot.arm()
         self.streams.restart()
         self.heartbeat()
         self.announce("armed")
-        self._telemetry(self.clock_us * 1e-6)
+        self._telemetry()
         self._send_state()
         return mavlink.MAV_RESULT_ACCEPTED
 
@@ -230,13 +256,13 @@ class Vehicle:
         """Advance one control period with u, record it, report events, send the next state."""
         self.x_prev, self.x = self.x, self.plant.step(u)
         self.applied = self.plant.applied
-        self.clock_us += round(self.dt * 1e6)
+        self.boot.advance(round(self.dt * 1e6))
         ep = self.recorder.episode
         k = self.recorder.step(self.x, self.applied)
         if ep.collision_step is None and self.plant.collided:
             ep.collision_step = k
             self.announce(f"collision at step {k}", mavlink.MAV_SEVERITY_CRITICAL)
-        self._telemetry(self.clock_us * 1e-6)
+        self._telemetry()
         if not np.all(np.isfinite(self.x)):
             self.announce("state not finite: episode aborted", mavlink.MAV_SEVERITY_CRITICAL)
             return self._end_episode("diverged")
@@ -280,8 +306,18 @@ class Vehicle:
         self.announce(f"{cause.value}: {over}, disarmed")
         self._end_episode("failsafe" if cause is Cause.FAILSAFE else "landed on command")
 
+    def shut_down(self, signal_name: str) -> None:
+        """The one way out for a signal: the episode in progress recorded as interrupted, the
+        vehicle disarmed, and both links told."""
+        if self.arming.armed:
+            self.announce(f"{signal_name}: episode interrupted, disarmed", mavlink.MAV_SEVERITY_CRITICAL)
+            self._end_episode("interrupted")
+        else:
+            self.announce(f"{signal_name}: shutting down", mavlink.MAV_SEVERITY_NOTICE)
+
     def _end_episode(self, why: str) -> None:
         self.arming.disarm()
-        self.streams.restart()  # disarmed telemetry runs on the wall clock again
+        self.boot.disarm()
+        self.streams.restart()  # disarmed telemetry runs on the monotonic clock again
         self.heartbeat()
         self.recorder.finish(why)

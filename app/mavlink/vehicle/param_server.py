@@ -1,17 +1,22 @@
 """The parameter protocol (PARAM_REQUEST_LIST / READ / SET → PARAM_VALUE) over the vehicle's table.
 
 A refused set answers the unchanged value (that is how a GCS learns it failed) and says why in a
-STATUSTEXT; an accepted one is broadcast, so both links hold the same value.
+STATUSTEXT, once: a ground station retries a set it did not see take effect (MAVSDK five times),
+and the same refusal within REPEAT_S is answered again but not announced again. An accepted set
+is broadcast, so both links hold the same value.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from tpfc.app.mavlink.link import Announce, Endpoint, Handler
 from tpfc.app.mavlink.params import ParamError, Params
+
+REPEAT_S = 5.0
 
 
 class ParamServer:
@@ -25,9 +30,11 @@ class ParamServer:
         announce: Announce,
         broadcast: Callable[[mavlink.MAVLink_message], None],
         reconfigured: Callable[[], None],
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.params, self.armed, self.announce = params, armed, announce
-        self.broadcast, self.reconfigured = broadcast, reconfigured
+        self.broadcast, self.reconfigured, self.clock = broadcast, reconfigured, clock
+        self.refused: dict[tuple[int, int, str], float] = {}  # (who, why) → when it was said
 
     def handlers(self) -> dict[str, Handler]:
         return {
@@ -57,7 +64,10 @@ class ParamServer:
             before = self.params.get(msg.param_id)
             p = self.params.set(msg.param_id, msg.param_value, self.armed())
         except ParamError as err:
-            self.announce(f"param refused: {err}", mavlink.MAV_SEVERITY_WARNING)
+            now, said = self.clock(), (msg.get_srcSystem(), msg.get_srcComponent(), str(err))
+            if now - self.refused.get(said, -float("inf")) >= REPEAT_S:  # a retry is not told again
+                self.announce(f"param refused: {err}", mavlink.MAV_SEVERITY_WARNING)
+            self.refused = {k: t for k, t in self.refused.items() if now - t < REPEAT_S} | {said: now}
             if msg.param_id in self.params.index:
                 link.send(self.value(self.params.index[msg.param_id]))
             return

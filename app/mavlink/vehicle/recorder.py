@@ -2,7 +2,8 @@
 
 The record is what `tpfc run` reads back to score the run (trajectory, applied controls,
 collision and failsafe steps, latencies, drop counters), so it is written atomically and as
-strict JSON even when the episode is interrupted or diverged.
+strict JSON even when the episode is interrupted or diverged. Records are numbered on from the
+highest already in the folder, so a restarted vehicle never overwrites an earlier session's.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 from tpfc.app.jsonio import write_json
 from tpfc.app.mavlink.link import Endpoint
 from tpfc.app.mavlink.params import Params
+from tpfc.app.mavlink.sessions import claim
 from tpfc.app.mavlink.vehicle.arming import Clock
 from tpfc.app.scenarios import Scenario
 
@@ -34,6 +36,11 @@ class Episode:
     failsafe_step: int | None = None
     end: str = "running"
 
+    @property
+    def failed(self) -> bool:
+        """It diverged, or the companion never flew it (the failsafe took over before a step)."""
+        return self.end == "diverged" or (self.end == "failsafe" and self.failsafe_step == 0)
+
 
 class EpisodeRecorder:
     """The episode running now (if any), and the records of those that ended, in `out`."""
@@ -46,11 +53,13 @@ class EpisodeRecorder:
         params: Params,
         links: Mapping[str, Endpoint],
         clock: Clock,
+        session: str = "",
     ) -> None:
         self.name, self.out, self.lockstep, self.params = name, out, lockstep, params
-        self.links, self.clock = links, clock
+        self.links, self.clock, self.session = links, clock, session
         self.current: Episode | None = None
-        self.done = 0  # episodes ended so far: the next one's number
+        self.done = 0  # episodes of this session ended so far: the next one's number
+        self.failed = 0
 
     @property
     def episode(self) -> Episode:
@@ -79,19 +88,24 @@ class EpisodeRecorder:
         """End the episode with the reason `end` and write its record; returns the file."""
         ep = self.episode
         ep.end = end
-        self.current, self.done = None, self.done + 1
-        path = self.out / f"episode-{ep.number:03d}.json"
-        write_json(path, self.record(ep))
+        self.current, self.done, self.failed = None, self.done + 1, self.failed + ep.failed
+        path = claim(self.out, "episode")
+        write_json(path, self.record(ep, int(path.stem.rsplit("-", 1)[1])))
         return path
 
-    def record(self, ep: Episode) -> dict[str, object]:
+    def record(self, ep: Episode, number: int) -> dict[str, object]:
+        """The record of file `episode-<number>.json`; the noise stream is (SIM_SEED, the
+        episode's number in its session)."""
         pb = ep.scenario.problem
         x, u = np.array(ep.x), np.array(ep.u).reshape(-1, pb.model.nu)
         lat = np.array(ep.latencies)
         return {
             "scenario": self.name,
-            "episode": ep.number,
+            "episode": number,
+            "session": self.session,
+            "session_episode": ep.number,
             "end": ep.end,
+            "failed": ep.failed,
             "lockstep": self.lockstep,
             "eps": self.params["TPFC_EPS"],
             "seed": int(self.params["SIM_SEED"]),

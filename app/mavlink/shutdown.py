@@ -1,0 +1,59 @@
+"""One way to stop for SIGINT and SIGTERM: an exception raised where the process is.
+
+systemd and docker stop a service with SIGTERM, a terminal with SIGINT; both become `Interrupted`
+(a KeyboardInterrupt, so every `except KeyboardInterrupt` that records the episode in progress
+sees both), and the exit status is 128 + the signal's number (130, 143) as a shell reports it.
+A second signal while the first is being handled is ignored, so the records get written.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+from collections.abc import Iterator
+from types import FrameType
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(signal.Signals(signum).name)
+
+    @property
+    def name(self) -> str:
+        return signal.Signals(self.signum).name
+
+    @property
+    def status(self) -> int:
+        return 128 + self.signum
+
+
+def signal_name(err: KeyboardInterrupt) -> str:
+    """SIGTERM or SIGINT (a plain KeyboardInterrupt is Ctrl-C's)."""
+    return err.name if isinstance(err, Interrupted) else "SIGINT"
+
+
+def exit_status(err: KeyboardInterrupt) -> int:
+    """130 for a plain Ctrl-C, 128 + the signal for `Interrupted`."""
+    return err.status if isinstance(err, Interrupted) else 128 + signal.SIGINT
+
+
+@contextlib.contextmanager
+def interruptible() -> Iterator[None]:
+    """While inside, SIGINT and SIGTERM raise `Interrupted` (once; later ones are ignored)."""
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        for s in SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    previous = {s: signal.signal(s, stop) for s in SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
