@@ -17,7 +17,7 @@ from pathlib import Path
 from tpfc.app.episode_run import EpisodeRun, NominalPath
 from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import Episodes, run_episodes, summarize
-from tpfc.app.guessing import Guess, scenario_guess
+from tpfc.app.guessing import Guess, reaches_goal, scenario_guess
 from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import Scenario, load_scenario
 from tpfc.controllers.gains import VARIANTS, GainComputer, Gains, Variant

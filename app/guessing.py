@@ -1,7 +1,9 @@
-"""A scenario's initial guess for the planner: the guess strategy its file asks for, timed.
+"""A scenario's initial guess for the planner: the candidates its file asks for, judged, timed.
 
 Every command that plans starts here, so the guess's cost (`guess_time_s`) and the basin it
-leads Ipopt into are decided in one place.
+leads Ipopt into are decided in one place. Candidates are ranked by their proxy (the problem's
+cost of the guess itself), which costs no solve; with `[guess] starts = K` Ipopt judges the K
+cheapest and the one whose optimum reaches the goal cheapest wins.
 """
 
 from __future__ import annotations
@@ -12,37 +14,47 @@ from dataclasses import dataclass
 import numpy as np
 
 from tpfc.app.scenarios import Scenario
+from tpfc.controllers.problem import Problem
 
 
 @dataclass(frozen=True)
 class Guess:
-    """The planner's starting point for a scenario, and how long it took to make."""
+    """The planner's starting point for a scenario, how long it took and what made it."""
 
     x: np.ndarray
     u: np.ndarray
     time_s: float
+    label: str = ""
+    solves: int = 0  # Ipopt solves spent judging candidates
+    arrives: bool = True  # the guess gets to the goal within the horizon at the vehicle's speed
+
+
+def reaches_goal(problem: Problem, x: np.ndarray) -> bool:
+    """Whether a trajectory's end is within the goal tolerance (the first point, at t = N)."""
+    return bool(problem.goal_distance(x[-1]) <= problem.goal_tolerance)
 
 
 def scenario_guess(scenario: Scenario) -> Guess:
-    """The scenario's RRT guess; with `[guess] starts = K`, the one of seeds seed … seed+K−1 from
-    which Ipopt reaches the lowest cost (an RRT branch can wind a loop that Ipopt keeps)."""
-    from tpfc.controllers.guess import initial_guess
+    """The cheapest candidate; with `starts` > 1, the optimum of the judged candidate that reaches
+    the goal cheapest (the optimum itself, so that the planner's own solve is short)."""
+    from tpfc.controllers.guess import GuessSettings, guess_candidates
     from tpfc.controllers.planner import Planner, PlanningError
 
     start = time.perf_counter()
     g, pb = scenario.spec.guess, scenario.problem
-    candidates = [
-        initial_guess(pb, seed, g.max_barrier, g.max_nodes, g.reverse)
-        for seed in range(g.seed, g.seed + g.starts)
-    ]
-    if len(candidates) > 1:
-        planner = Planner(pb)
-        costs = []
-        for c in candidates:
-            try:
-                costs.append(planner.solve(pb.x0, guess=c).cost)
-            except PlanningError:
-                costs.append(np.inf)
-        candidates = [candidates[int(np.argmin(costs))]]
-    x, u = candidates[0]
-    return Guess(x, u, time.perf_counter() - start)
+    candidates = guess_candidates(pb, GuessSettings(g.cells, g.seed, g.max_barrier, g.max_nodes, g.reverse))
+    top, judged = candidates[0], candidates[: g.starts]
+    if len(judged) == 1:
+        return Guess(top.x, top.u, time.perf_counter() - start, top.label, 0, top.arrives)
+    planner, solved = Planner(pb), []
+    for c in judged:
+        try:
+            plan = planner.solve(pb.x0, guess=(c.x, c.u))
+        except PlanningError:
+            continue
+        solved.append((not reaches_goal(pb, plan.x), plan.cost, c, plan))
+    if not solved:
+        return Guess(top.x, top.u, time.perf_counter() - start, top.label, len(judged), top.arrives)
+    _, _, best, plan = min(solved, key=lambda s: s[:2])
+    label = f"{best.label}, the best of {len(judged)} solved"
+    return Guess(plan.x, plan.u, time.perf_counter() - start, label, len(judged), best.arrives)

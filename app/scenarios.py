@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS
-from tpfc.controllers.costs import Barrier, Cost, StateLimit
+from tpfc.controllers.costs import Barrier, Cost, StateLimit, periodic_states, point_behind
 from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
 from tpfc.controllers.models import BUILDERS, Model
 from tpfc.controllers.problem import Problem
@@ -53,6 +53,19 @@ class CostSection(Strict):
     W_x: Weight
     W_u: Weight
     W_f: Weight
+    # states whose goal error is wrapped (the chord 2 sin(Δ/2)); default: every state the model is
+    # 2π-periodic in (headings, steering and Euler angles); [] keeps the plain quadratic
+    wrap: list[str] | None = None
+
+
+class PointSection(Strict):
+    """A guarded point of the scenario's own, `behind` metres behind point `of` along the heading
+    state `heading` (planar models): the authors' trailer barriers guard such points."""
+
+    name: str
+    of: str
+    heading: str
+    behind: float
 
 
 class ObstacleSection(Strict):
@@ -102,11 +115,14 @@ class ReplanSection(Strict):
 
 
 class GuessSection(Strict):
+    """The guess (controllers.guess): the cost-field path's grid, multi-start, the fallback RRT."""
+
+    cells: Annotated[int, Field(ge=20, le=1000)] = 100  # path grid cells along the box's longer side
+    starts: Annotated[int, Field(ge=1)] = 1  # candidates Ipopt judges; the cheapest reaching the goal wins
     max_barrier: Positive = 1.0  # the RRT keeps every barrier term at most this (1: outside, Γ = 1)
-    seed: int = 0
-    max_nodes: Annotated[int, Field(ge=10)] = 10_000
-    starts: Annotated[int, Field(ge=1)] = 1  # RRT seeds tried; the one Ipopt ends cheapest from wins
-    reverse: bool = False  # let the RRT reverse from the start (else only if driving forward fails)
+    seed: int = 0  # the RRT's first seed
+    max_nodes: Annotated[int, Field(ge=10)] = 2000  # the RRT's node budget (five draws per node)
+    reverse: bool = False  # let the RRT reverse from its first try (else only once forward fails)
 
 
 class SolverSection(Strict):
@@ -129,6 +145,7 @@ class ScenarioFile(Strict):
     model: ModelSection
     problem: ProblemSection
     cost: CostSection
+    points: list[PointSection] = []
     obstacles: list[ObstacleSection] = []
     state_limits: list[StateLimitSection] = []
     replan: ReplanSection = ReplanSection()
@@ -185,7 +202,7 @@ class Scenario:
         unknown = set(s.model.params) - allowed
         if unknown:
             raise ValueError(f"model.params: unknown {sorted(unknown)}; expected some of {sorted(allowed)}")
-        model = builder.build(s.model.dt, **s.model.params)
+        model = _with_points(builder.build(s.model.dt, **s.model.params), s.points)
         n, m = model.nx, model.nu
         for field, value, size in (
             ("problem.x0", s.problem.x0, n),
@@ -198,6 +215,7 @@ class Scenario:
         lo, hi = np.array(s.problem.u_lower), np.array(s.problem.u_upper)
         if np.any(lo >= hi):
             raise ValueError(f"problem.u_lower: must be below u_upper, got {lo} and {hi}")
+        wrapped = _wrapped_states(model, s.cost.wrap, np.array(s.problem.x0), np.array(s.problem.goal))
         cost = Cost(
             goal=np.array(s.problem.goal, dtype=float),
             W_x=_matrix(s.cost.W_x, n, "cost.W_x"),
@@ -205,6 +223,7 @@ class Scenario:
             W_f=_matrix(s.cost.W_f, n, "cost.W_f"),
             barriers=tuple(b for i, o in enumerate(s.obstacles) for b in self._barriers(i, o, model)),
             limits=tuple(self._limit(i, lim, model) for i, lim in enumerate(s.state_limits)),
+            wrapped=wrapped,
         )
         problem = Problem(
             model, cost, s.problem.N, np.array(s.problem.x0, dtype=float), lo, hi, s.problem.goal_tolerance
@@ -261,6 +280,45 @@ class Scenario:
             if rel is not None:
                 out.append((self.path.parent / rel).resolve())
         return out
+
+
+def _with_points(model: Model, points: list[PointSection]) -> Model:
+    """The model with the scenario's own guarded points added after its own."""
+    for i, p in enumerate(points):
+        where, taken = f"points[{i}]", list(model.points)
+        if model.point_dim != 2:
+            raise ValueError(f"{where}: points behind a heading need a planar model, not {model.name}")
+        if p.name in taken:
+            raise ValueError(f"{where}.name: {p.name!r} is taken; model points are {taken}")
+        if p.of not in taken:
+            raise ValueError(f"{where}.of: expected one of {taken}, got {p.of!r}")
+        if p.heading not in model.state_names:
+            raise ValueError(f"{where}.heading: expected one of {list(model.state_names)}, got {p.heading!r}")
+        model = point_behind(model, p.name, p.of, p.heading, p.behind)
+    return model
+
+
+def _wrapped_states(
+    model: Model, wrap: list[str] | None, x0: np.ndarray, goal: np.ndarray
+) -> tuple[int, ...]:
+    """Indices of `cost.wrap` (default: the periodic states). An unwrapped periodic state whose goal
+    is more than π from x0 is refused: the plain quadratic would make the nominal wind to it."""
+    periodic = periodic_states(model)
+    if wrap is None:
+        return periodic
+    bad = set(wrap) - set(model.state_names)
+    if bad:
+        raise ValueError(f"cost.wrap: unknown {sorted(bad)}; expected some of {list(model.state_names)}")
+    wrapped = tuple(i for i, name in enumerate(model.state_names) if name in wrap)
+    for i in set(periodic) - set(wrapped):
+        if abs(goal[i] - x0[i]) > np.pi:
+            name = model.state_names[i]
+            raise ValueError(
+                f"problem.goal: {name} = {goal[i]:g} is more than π from x0's {x0[i]:g} and cost.wrap "
+                f"does not list {name!r}, so the quadratic cost would make the nominal turn the long "
+                f"way; write it within (x0 − π, x0 + π] or wrap it"
+            )
+    return wrapped
 
 
 def bundled_dir() -> Path:

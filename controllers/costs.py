@@ -1,12 +1,16 @@
 """The paper's cost: quadratic tracking of the goal plus exponential ellipsoid barriers.
 
-Stage `l(x) + uᵀ W_u u`, `l(x) = (x − x_g)ᵀ W_x (x − x_g) + Σ_m barrier_m(x)`; terminal
-`(x − x_g)ᵀ W_f (x − x_g) + Σ_m barrier_m(x)`; barrier `Γ exp(−ρ (p − c)ᵀ E (p − c) + ρ)` on the
-model point `p` it names (equal to Γ on the ellipsoid's surface).
+Stage `l(x) + uᵀ W_u u`, `l(x) = eᵀ W_x e + Σ_m barrier_m(x)`; terminal `eᵀ W_f e + Σ_m
+barrier_m(x)`; barrier `Γ exp(−ρ (p − c)ᵀ E (p − c) + ρ)` on the model point `p` it names (equal
+to Γ on the ellipsoid's surface). The goal error e is `x − x_g`, except on the wrapped states
+(headings), where it is the chord `2 sin((x_i − x_g,i) / 2)`: smooth, 2π-periodic, equal to the
+difference to second order, so a heading written 2π away is the same goal and a nominal gains
+nothing by winding. The authors' problems keep their plain quadratic (no wrapped states).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca
@@ -64,6 +68,14 @@ class Cost:
     W_f: np.ndarray
     barriers: tuple[Barrier, ...]
     limits: tuple[StateLimit, ...] = ()
+    wrapped: tuple[int, ...] = ()  # state indices whose goal error is the chord 2 sin(Δ/2)
+
+    def error(self, x: ca.SX) -> ca.SX:
+        """The goal error e: `x − x_g`, the chord `2 sin(Δ/2)` on wrapped states."""
+        e = x - self.goal
+        if not self.wrapped:
+            return e
+        return ca.vertcat(*[2 * ca.sin(e[i] / 2) if i in self.wrapped else e[i] for i in range(x.shape[0])])
 
     def barrier_sum(self, model: Model, x: ca.SX) -> ca.SX:
         """Obstacle barriers plus state-limit penalties: the state-only, non-quadratic part of l."""
@@ -78,12 +90,40 @@ class Cost:
     def stage(self, model: Model) -> ca.Function:
         """`(x, u) -> l(x) + uᵀ W_u u`."""
         x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu)
-        e = x - self.goal
+        e = self.error(x)
         val = ca.mtimes([e.T, self.W_x, e]) + ca.mtimes([u.T, self.W_u, u])
         return ca.Function("stage", [x, u], [val + self.barrier_sum(model, x)])
 
     def terminal(self, model: Model) -> ca.Function:
-        """`x -> (x − x_g)ᵀ W_f (x − x_g) + Σ barriers`."""
+        """`x -> eᵀ W_f e + Σ barriers`."""
         x = ca.SX.sym("x", model.nx)
-        e = x - self.goal
+        e = self.error(x)
         return ca.Function("terminal", [x], [ca.mtimes([e.T, self.W_f, e]) + self.barrier_sum(model, x)])
+
+
+def point_behind(model: Model, name: str, of: str, heading: str, behind: float) -> Model:
+    """The model with one more point, `behind` metres behind point `of` along the heading state
+    `heading` (a planar model): the authors' trailer barriers guard such points."""
+    x = ca.SX.sym("x", model.nx)
+    h = x[model.state_names.index(heading)]
+    pos = model.points[of](x) - behind * ca.vertcat(ca.cos(h), ca.sin(h))
+    return dataclasses.replace(model, points={**model.points, name: ca.Function(f"p_{name}", [x], [pos])})
+
+
+def periodic_states(model: Model) -> tuple[int, ...]:
+    """States the model is 2π-periodic in: F(x + 2π e_i, u) = F(x, u) + 2π e_i and every point
+    unchanged (headings, steering and Euler angles; not positions, rates or velocities)."""
+    rng = np.random.default_rng(0)
+    X, U = rng.uniform(-1.0, 1.0, (model.nx, 8)), rng.uniform(-1.0, 1.0, (model.nu, 8))
+    F = model.F()
+    base, out = np.asarray(F(X, U)), []
+    for i in range(model.nx):
+        shifted = X.copy()
+        shifted[i] += 2 * np.pi
+        step = np.asarray(F(shifted, U)) - base
+        step[i] -= 2 * np.pi
+        points = model.points.values()
+        same = all(np.allclose(np.asarray(f(shifted)), np.asarray(f(X)), atol=1e-9) for f in points)
+        if same and np.allclose(step, 0.0, atol=1e-9):
+            out.append(i)
+    return tuple(out)

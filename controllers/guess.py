@@ -1,120 +1,67 @@
-"""Initial guesses for the planner: a kinodynamic RRT for ground vehicles, a detour line in 3-D.
+"""Initial guesses for the planner: which strategy, in which order, and what to say if all fail.
 
 Ipopt converges to a local optimum; with barrier costs the basin depends on which side of each
-obstacle the guess passes. The RRT (as in the paper) picks a homotopy class that avoids the
-obstacles; the guess is then resampled onto the planner's N steps.
+obstacle the guess passes. Ground vehicles get the cheapest path through the problem's cost field
+(`pathguess`), on a finer and wider grid if the first finds none, and as a last resort a bounded
+kinodynamic RRT (`rrt`), forward, then reversing, then with another seed; the quadrotor gets a
+hover-state line bent around each ellipsoid. Every strategy is bounded, so a guess either comes
+back or raises a GuessError naming each strategy tried and why it failed.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+
 import numpy as np
 
+from tpfc.controllers.guessbase import Candidate, GuessError
+from tpfc.controllers.pathguess import path_candidates
 from tpfc.controllers.problem import Problem
+from tpfc.controllers.rrt import kinodynamic_rrt
 
-RRT_STEPS_PER_EDGE = 5
-RRT_GOAL_BIAS = 0.15
-MAX_HITCH = 1.2  # rad: the RRT keeps trailer hitch angles below this (no jack-knifing)
-
-
-class GuessError(RuntimeError):
-    """No initial guess could be built (for example, the RRT found no path)."""
+__all__ = ["Candidate", "GuessError", "GuessSettings", "detour_line", "guess_candidates"]
 
 
-def initial_guess(
-    problem: Problem, seed: int = 0, max_barrier: float = 1.0, max_nodes: int = 10_000, reverse: bool = False
-) -> tuple[np.ndarray, np.ndarray]:
-    """(x (N+1, n), u (N, m)) to start Ipopt from; the RRT keeps every barrier ≤ max_barrier.
+@dataclass(frozen=True)
+class GuessSettings:
+    """A scenario's `[guess]` knobs: the path grid's resolution and the fallback RRT's budget."""
 
-    Driving forward gives the natural homotopy; reversing is allowed when forward fails, or from
-    the start with `reverse` (a car with trailers that must back out of its start)."""
+    cells: int = 100  # grid cells along the longer side of the start–goal box
+    seed: int = 0  # the RRT's first seed
+    max_barrier: float = 1.0  # the RRT keeps every barrier term at most this
+    max_nodes: int = 2000  # the RRT's node budget (and five draws per node)
+    reverse: bool = False  # the RRT may reverse from its first try on
+
+
+def guess_candidates(problem: Problem, settings: GuessSettings = GuessSettings()) -> list[Candidate]:
+    """Candidates of the first strategy that yields any, cheapest proxy first."""
     if problem.model.point_dim != 2:
-        return detour_line(problem)
-    if not reverse:
+        x, u = detour_line(problem)
+        return [Candidate.of(problem, x, u, "detour line")]
+    s = settings
+    strategies: list[Callable[[], list[Candidate]]] = [
+        partial(path_candidates, problem, s.cells),
+        partial(path_candidates, problem, 2 * s.cells, pad=4.0),
+    ]
+    for seed, reverse in dict.fromkeys([(s.seed, s.reverse), (s.seed, True), (s.seed + 1, True)]):
+        strategies.append(partial(_rrt, problem, seed, s.max_barrier, reverse, s.max_nodes))
+    tried = []
+    for strategy in strategies:
         try:
-            return resample(problem, *kinodynamic_rrt(problem, seed, max_barrier, False, max_nodes))
-        except GuessError:
-            pass
-    return resample(problem, *kinodynamic_rrt(problem, seed, max_barrier, True, max_nodes))
-
-
-def _clear(problem: Problem, X: np.ndarray, max_barrier: float) -> np.ndarray:
-    """Batch validity of states (..., n): clear of every ellipsoid, inside the state bounds."""
-    ok = ~problem.barrier_exceeds(X, max_barrier)
-    for lim in problem.cost.limits:
-        ok &= lim.level(np.moveaxis(X, -1, 0)) < 1.0
-    for i, j in problem.model.hitches:
-        ok &= np.abs(X[..., i] - X[..., j]) < MAX_HITCH
-    return ok
-
-
-def kinodynamic_rrt(
-    problem: Problem,
-    seed: int = 0,
-    max_barrier: float = 1.0,
-    reverse: bool = True,
-    max_nodes: int = 10_000,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Goal-biased RRT whose edges integrate the model under a fan of full-speed controls."""
-    rng = np.random.default_rng(seed)
-    n, m = problem.model.nx, problem.model.nu
-    x0, goal = problem.x0, problem.cost.goal
-    lo = np.minimum(x0[:2], goal[:2]) - 1.5
-    hi = np.maximum(x0[:2], goal[:2]) + 1.5
-    speeds = [problem.u_upper[0], problem.u_lower[0]] if reverse else [problem.u_upper[0]]
-    steer = np.linspace(problem.u_lower[1], problem.u_upper[1], 7)
-    fan = np.column_stack([np.repeat(speeds, len(steer)), np.tile(steer, len(speeds))])
-    nodes = np.zeros((max_nodes, n))
-    parent = np.full(max_nodes, -1)
-    edge_u = np.zeros((max_nodes, m))
-    nodes[0], count = x0, 1
-    radius = max(problem.goal_tolerance, 0.25)
-    while count < max_nodes:
-        target = goal[:2] if rng.random() < RRT_GOAL_BIAS else rng.uniform(lo, hi)
-        near = int(np.argmin(np.sum((nodes[:count, :2] - target) ** 2, axis=1)))
-        path = [np.tile(nodes[near], (len(fan), 1))]
-        for _ in range(RRT_STEPS_PER_EDGE):
-            path.append(problem.step(path[-1], fan))
-        X = path[-1]
-        ok = _clear(problem, np.stack(path[1:]), max_barrier).all(axis=0)
-        if not ok.any():
-            continue
-        dist = np.where(ok, np.sum((X[:, :2] - target) ** 2, axis=1), np.inf)
-        best = int(np.argmin(dist))
-        nodes[count], parent[count], edge_u[count] = X[best], near, fan[best]
-        count += 1
-        if np.linalg.norm(X[best, :2] - goal[:2]) < radius:
-            return _trace(problem, nodes, parent, edge_u, count - 1)
+            return strategy()
+        except GuessError as err:
+            tried.append(str(err))
     raise GuessError(
-        f"RRT found no path to the goal in {max_nodes} nodes keeping barriers below {max_barrier}; "
-        "a larger [guess] max_barrier lets it pass closer to the obstacles"
+        "no initial guess: " + "; ".join(tried) + ". Check that a path joins start and goal clear of "
+        "the obstacles' solids; a larger [guess] max_barrier or max_nodes lets the RRT pass closer "
+        "or search longer"
     )
 
 
-def _trace(
-    problem: Problem, nodes: np.ndarray, parent: np.ndarray, edge_u: np.ndarray, leaf: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Re-integrate the branch from the root to `leaf` step by step: (x (T+1, n), u (T, m))."""
-    chain = []
-    while leaf > 0:
-        chain.append(edge_u[leaf])
-        leaf = parent[leaf]
-    controls = np.repeat(np.array(chain[::-1]), RRT_STEPS_PER_EDGE, axis=0)
-    xs = [problem.x0]
-    for u in controls:
-        xs.append(problem.step(xs[-1][None], u[None])[0])
-    return np.array(xs), controls
-
-
-def resample(problem: Problem, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Stretch or pad a guess of T steps onto the planner's N steps."""
-    N, T = problem.N, len(us)
-    if T <= N:
-        pad = N - T
-        return np.vstack([xs, np.tile(xs[-1], (pad, 1))]), np.vstack([us, np.zeros((pad, us.shape[1]))])
-    s = np.linspace(0, T, N + 1)
-    x = np.column_stack([np.interp(s, np.arange(T + 1), xs[:, i]) for i in range(xs.shape[1])])
-    u = problem.clip(us[np.minimum(s[:-1].astype(int), T - 1)] * T / N)
-    return x, u
+def _rrt(problem: Problem, seed: int, max_barrier: float, reverse: bool, max_nodes: int) -> list[Candidate]:
+    return [kinodynamic_rrt(problem, seed, max_barrier, reverse, max_nodes)]
 
 
 def detour_line(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
@@ -130,7 +77,7 @@ def detour_line(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
             continue
         closest = line[int(np.argmin(levels))]
         side = np.cross(pg - p0, [0.0, 0.0, 1.0])
-        side /= np.linalg.norm(side)
+        side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0.0, 0.0])
         if np.dot(closest - ell.center, side) < 0:
             side = -side
         while ell.level(closest) < 2.0:

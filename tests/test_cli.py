@@ -21,7 +21,7 @@ def test_scenarios_lists_every_bundled_scenario() -> None:
     out = tpfc("scenarios")
     assert out.returncode == 0
     names = [line.split()[0] for line in out.stdout.splitlines()]
-    assert names == sorted(["car", "car-paper", "quadrotor", "trailers", "trailers-paper"])
+    assert names == sorted(["car", "car-paper", "car-paper-exact", "quadrotor", "trailers", "trailers-paper"])
 
 
 def test_plan_writes_the_design_json_and_a_plot(tmp_path: Path) -> None:

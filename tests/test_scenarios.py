@@ -24,8 +24,9 @@ CAR_WORLD = [
 ]
 
 
-def test_the_five_required_scenarios_are_bundled() -> None:
-    assert {"car", "trailers", "quadrotor", "car-paper", "trailers-paper"} <= set(bundled_names())
+def test_the_required_scenarios_are_bundled() -> None:
+    required = {"car", "trailers", "quadrotor", "car-paper", "car-paper-exact", "trailers-paper"}
+    assert required <= set(bundled_names())
 
 
 def test_car_paper_holds_the_authors_numbers() -> None:
@@ -38,9 +39,8 @@ def test_car_paper_holds_the_authors_numbers() -> None:
     np.testing.assert_array_equal(pb.cost.barriers[0].ellipsoid.shape, [[4.8106, 0.859], [0.859, 4.8106]])
 
 
-def test_trailers_paper_guards_car_and_both_trailers_with_one_ellipse() -> None:
+def test_trailers_paper_holds_the_authors_weights() -> None:
     pb = load_scenario("trailers-paper").problem
-    assert [b.point for b in pb.cost.barriers] == ["car", "trailer1", "trailer2"]
     np.testing.assert_array_equal(np.diag(pb.cost.W_f), [1e5, 1e5, 1e5, 1e5, 1.5e5, 1.5e5])
 
 
@@ -107,3 +107,65 @@ def test_malformed_toml_and_unknown_names_are_clear_errors(tmp_path: Path) -> No
         load_scenario("nope")
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario(str(tmp_path / "missing.toml"))
+
+
+def test_car_paper_exact_is_car_paper_without_the_steering_limit() -> None:
+    exact, limited = load_scenario("car-paper-exact").problem, load_scenario("car-paper").problem
+    assert exact.cost.limits == () and len(limited.cost.limits) == 1
+    assert exact.cost.wrapped == limited.cost.wrapped == ()  # the authors' plain quadratic
+    for field in ("W_x", "W_u", "W_f", "goal"):
+        np.testing.assert_array_equal(getattr(exact.cost, field), getattr(limited.cost, field))
+    assert [b.ellipsoid.center.tolist() for b in exact.cost.barriers] == [
+        b.ellipsoid.center.tolist() for b in limited.cost.barriers
+    ]
+
+
+def test_headings_are_wrapped_by_default_and_a_goal_2pi_away_is_the_same_goal(broken) -> None:
+    pb = load_scenario("car").problem
+    names = [pb.model.state_names[i] for i in pb.cost.wrapped]
+    assert names == ["theta", "phi"]  # periodic in the dynamics; x and y are not
+    turned = load_scenario(str(broken("car", lambda r: r["problem"].update(goal=[5.0, 5.0, 2 * np.pi, 0.0]))))
+    x = np.array([[1.0, 2.0, 0.3, 0.1], [4.0, 4.5, -2.9, -0.2]])
+    u = np.zeros((2, 2))
+    np.testing.assert_allclose(turned.problem.stage_costs(x, u), pb.stage_costs(x, u), rtol=1e-12)
+    q = load_scenario("quadrotor").problem
+    assert [q.model.state_names[i] for i in q.cost.wrapped] == ["roll", "pitch", "yaw"]
+    t = load_scenario("trailers").problem
+    assert [t.model.state_names[i] for i in t.cost.wrapped] == ["theta", "phi", "theta1", "theta2"]
+
+
+def test_an_unwrapped_heading_goal_more_than_pi_away_is_refused(broken) -> None:
+    path = broken("car-paper", lambda r: r["problem"].update(goal=[5.0, 5.0, 2 * np.pi, 0.0]))
+    with pytest.raises(ScenarioError, match=r"problem\.goal: theta = 6\.28319 is more than π from x0"):
+        load_scenario(str(path))
+    path = broken("car-paper", lambda r: r["cost"].update(wrap=["heading"]))
+    with pytest.raises(ScenarioError, match=r"cost\.wrap: unknown \['heading'\]"):
+        load_scenario(str(path))
+
+
+def test_trailers_paper_guards_the_authors_trailer_points() -> None:
+    """l_cr + L/2 = 1.25 m behind the point each trailer follows, along its own heading."""
+    pb = load_scenario("trailers-paper").problem
+    assert [b.point for b in pb.cost.barriers] == ["car", "trailer1_mid", "trailer2_mid"]
+    x = np.array([2.0, 3.0, 0.4, 0.1, 0.5, -0.3])
+    pos = pb.point_positions(x[None])
+    np.testing.assert_allclose(pos["trailer1_mid"][0], x[:2] - 1.25 * np.array([np.cos(0.5), np.sin(0.5)]))
+    np.testing.assert_allclose(
+        pos["trailer2_mid"][0], pos["trailer1_mid"][0] - 1.25 * np.array([np.cos(-0.3), np.sin(-0.3)])
+    )
+    assert list(pb.model.points)[:3] == ["car", "trailer1", "trailer2"]  # the model's own come first
+
+
+@pytest.mark.parametrize(
+    ("point", "field", "expected"),
+    [
+        ({"name": "car", "of": "car", "heading": "theta1", "behind": 1.0}, "points[0].name", "is taken"),
+        ({"name": "p", "of": "boat", "heading": "theta1", "behind": 1.0}, "points[0].of", "expected one of"),
+        ({"name": "p", "of": "car", "heading": "yaw", "behind": 1.0}, "points[0].heading", "expected one of"),
+    ],
+)
+def test_bad_points_name_their_field(broken, point: dict, field: str, expected: str) -> None:
+    path = broken("trailers-paper", lambda r: r.update(points=[point]) or r["obstacles"][0].pop("points"))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(str(path))
+    assert field in str(info.value) and expected in str(info.value), str(info.value)
