@@ -38,7 +38,7 @@ class CostField:
     density: np.ndarray  # (cells,) cost per metre at full speed
     blocked: np.ndarray  # (cells,) inside an obstacle's solid
 
-    @property
+    @cached_property
     def points(self) -> np.ndarray:
         ix, iy = np.meshgrid(np.arange(self.shape[0]), np.arange(self.shape[1]), indexing="ij")
         return self.lo + self.h * np.column_stack([ix.ravel(), iy.ravel()])
@@ -49,7 +49,7 @@ class CostField:
 
     @cached_property
     def graph(self) -> sp.csr_array:
-        """Undirected edges between free cells, weighted by length × mean density."""
+        """Edges both ways between free cells, weighted by length × mean density."""
         nx, ny = self.shape
         idx = np.arange(nx * ny).reshape(nx, ny)
         rows, cols, weights = [], [], []
@@ -60,9 +60,8 @@ class CostField:
             rows.append(a[ok])
             cols.append(b[ok])
             weights.append(self.h * np.hypot(dx, dy) * 0.5 * (self.density[a[ok]] + self.density[b[ok]]))
-        return sp.csr_array(
-            (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), (nx * ny,) * 2
-        )
+        a, b, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+        return sp.csr_array((np.r_[w, w], (np.r_[a, b], np.r_[b, a])), (nx * ny,) * 2)
 
 
 def cost_field(problem: Problem, cells: int, pad: float = 2.0) -> CostField:
@@ -76,10 +75,11 @@ def cost_field(problem: Problem, cells: int, pad: float = 2.0) -> CostField:
     field = CostField(lo, h, shape, np.zeros(0), np.zeros(0, dtype=bool))
     P, cost = field.points, problem.cost
     e = P - pg
-    density = np.einsum("ci,ij,cj->c", e, cost.W_x[:2, :2], e) + cost.W_u[0, 0] * problem.u_upper[0] ** 2
+    density = np.sum((e @ cost.W_x[:2, :2]) * e, axis=1) + cost.W_u[0, 0] * problem.u_upper[0] ** 2
     blocked = np.zeros(len(P), dtype=bool)
     for b in cost.barriers:
-        level = b.ellipsoid.level(P)
+        d = P - b.ellipsoid.center
+        level = np.sum((d @ b.ellipsoid.shape) * d, axis=1)
         density += b.gamma * np.exp(np.minimum(b.rho * (1.0 - level), MAX_EXPONENT))
         blocked |= b.collides(P)
     return CostField(lo, h, shape, density / (problem.u_upper[0] * problem.model.dt), blocked)
@@ -164,9 +164,7 @@ def path_candidates(problem: Problem, cells: int = 100, pad: float = 2.0) -> lis
             a = pg - arrive * approach * _heading(problem.cost.goal[ith])
             if field.blocked[field.index(a)]:
                 continue
-            cost_to_go, pred = dijkstra(
-                field.graph, directed=False, indices=field.index(a), return_predecessors=True
-            )
+            cost_to_go, pred = dijkstra(field.graph, indices=field.index(a), return_predecessors=True)
             for depart in (1, -1):
                 ways = [p0 + depart * r * _heading(problem.x0[ith]) for r in (turn, 0.5 * turn)]
                 free = [w for w in ways if not field.blocked[field.index(w)]]

@@ -32,6 +32,24 @@ def test_generated_worlds_plan_to_their_goal(tmp_path: Path, kind: str, seed: in
     assert nominal.status in ACCEPTED
     assert reaches_goal(pb, nominal.x), pb.goal_distance(nominal.x[-1])
     assert not pb.collisions(nominal.x).any()
+    assert np.ptp(nominal.x[:, 2]) < 2 * np.pi  # no full loop of the heading
+
+
+def test_a_goal_heading_written_2pi_away_plans_the_same_nominal(tmp_path: Path) -> None:
+    path = generate_world("car", 1, tmp_path)
+    turned = tmp_path / "turned.toml"
+    text = path.read_text()
+    goal = next(line for line in text.splitlines() if line.startswith("goal = "))
+    values = [float(v) for v in goal[len("goal = [") : -1].split(",")]
+    values[2] += 2 * np.pi
+    turned.write_text(text.replace(goal, f"goal = {values}"))
+    plans = []
+    for file in (path, turned):
+        sc = load_scenario(str(file))
+        guess = scenario_guess(sc)
+        plans.append(Planner(sc.problem).solve(sc.problem.x0, guess=(guess.x, guess.u)))
+    assert plans[0].cost == pytest.approx(plans[1].cost, rel=1e-9)
+    np.testing.assert_allclose(plans[0].x, plans[1].x, atol=1e-6)
 
 
 def test_a_nominal_that_stops_short_of_its_goal_is_reported(tmp_path: Path) -> None:

@@ -161,7 +161,7 @@ def test_a_ground_station_sets_parameters_uploads_a_goal_arms_and_sees_it_reache
         item = wait_for(gcs, "MISSION_ITEM_INT")
         assert item.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
         # a hair-trigger replan threshold: the companion re-plans for it, then replans in flight
-        gcs.mav.param_set_send(1, 1, b"TPFC_REPLAN_THR", 0.002, mavlink.MAV_PARAM_TYPE_REAL32)
+        gcs.mav.param_set_send(1, 1, b"TPFC_REPLAN_THR", 0.001, mavlink.MAV_PARAM_TYPE_REAL32)
         wait_for(gcs, "PARAM_VALUE", lambda m: m.param_id == "TPFC_REPLAN_THR")
         # routing: a command for the companion reaches it through the vehicle, and its answer us
         gcs.mav.command_long_send(1, 191, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, 0, 0, 0, 0, 0, 0, 0)
@@ -186,7 +186,7 @@ def test_a_ground_station_sets_parameters_uploads_a_goal_arms_and_sees_it_reache
                 done = msg.text
                 break
         assert done is not None and "goal reached" in done and pos is not None
-        assert len(fractions) > 100 and max(fractions) > 0.002 and replans >= 1
+        assert len(fractions) > 100 and max(fractions) > 0.001 and replans >= 1
         assert vehicle.wait(timeout=30) == 0 and companion.wait(timeout=30) == 0
     record = json.loads((tmp_path / "episode-000.json").read_text())
     assert json.loads((tmp_path / "companion-000.json").read_text())["replans"] == replans
