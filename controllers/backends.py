@@ -66,7 +66,7 @@ IPOPT = Backend(
         "warm_start_bound_push": 1e-9,
         "warm_start_mult_bound_push": 1e-9,
         "warm_start_slack_bound_push": 1e-9,
-        "mu_init": 1e-5,
+        "mu_init": 1e-9,  # the barrier a converged start ends at: no detour to a wider central path
     },
     scales_objective=False,
     warm_duals=True,

@@ -149,16 +149,18 @@ class GainComputer:
         P = np.zeros((N + 1, n, n))
         P[N] = PN
         min_eig = np.full(N, np.nan)
+        fed = ~active if variant == "active-set" else np.ones_like(active)
         for t in range(N - 1, t0 - 1, -1):
-            Pn = P[t + 1]
-            Qxx = Lxx[t] + A[t].T @ Pn @ A[t] + Fxx[t]
-            Qux = Lux[t] + B[t].T @ Pn @ A[t] + Fux[t]
-            Quu = Luu[t] + B[t].T @ Pn @ B[t] + Fuu[t]
-            free = ~active[t] if variant == "active-set" else np.ones(m, dtype=bool)
+            PA, PB = P[t + 1] @ A[t], P[t + 1] @ B[t]
+            Qxx = Lxx[t] + A[t].T @ PA + Fxx[t]
+            Qux = Lux[t] + B[t].T @ PA + Fux[t]
+            Quu = Luu[t] + B[t].T @ PB + Fuu[t]
+            free = fed[t]
             if free.any():
-                S = Quu[np.ix_(free, free)]
-                min_eig[t] = np.linalg.eigvalsh(0.5 * (S + S.T))[0]
-                K[t, free] = -np.linalg.solve(S, Qux[free])
+                S = Quu[free][:, free]
+                eig, V = np.linalg.eigh(0.5 * (S + S.T))  # S⁻¹ and its definiteness in one factorisation
+                min_eig[t] = eig[0]
+                K[t, free] = -(V / eig) @ (V.T @ Qux[free])
             Kt = K[t]
             Pt = Qxx + Qux.T @ Kt + Kt.T @ Qux + Kt.T @ Quu @ Kt
             P[t] = 0.5 * (Pt + Pt.T)

@@ -8,16 +8,17 @@ Normalising by J̄_0 rather than by the remaining J̄_t keeps the rule from firi
 near the goal, where J̄_t → 0. Replans of an episode are at least `min_interval` steps apart:
 near an obstacle the barrier's curvature makes ½ δxᵀ P δx jump past the threshold after a single
 noisy step, and replanning every step would turn T-PFC into a costly NMPC. A replan
-warm-starts the planner from the episode's current nominal, shifted to the replanning time
-(primal and dual values, see `controllers.planner`), and is timed with its gains: a replan whose
-solve stops short of an optimum (`Solved_To_Acceptable_Level`) has no gains and counts as failed.
+warm-starts the planner from the episode's current nominal shifted to the replanning time and
+re-predicted to first order from the measured state (primal and dual values:
+`controllers.warmstart`), and is timed with its gains: a replan whose solve stops short of an
+optimum (`Solved_To_Acceptable_Level`) has no gains and counts as failed.
 """
 
 from __future__ import annotations
 
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 
 import numpy as np
@@ -28,6 +29,7 @@ from tpfc.controllers.online import OnlineSolves
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.policy import PolicyStats, planned
 from tpfc.controllers.problem import Problem
+from tpfc.controllers.warmstart import FirstOrderStart
 
 
 @dataclass(frozen=True)
@@ -40,10 +42,13 @@ class ReplanRule:
 
 @dataclass(frozen=True)
 class Replanned:
-    """A replan's plan and the gains about it."""
+    """A replan's plan, T-PFC's expansion about it, the gain the policy applies and the derivative
+    of the optimal policy (the active-set K) that the next replan's warm start rolls out."""
 
     plan: Plan
-    gains: Gains
+    expansion: Gains
+    K: np.ndarray
+    K_exact: np.ndarray
 
     @property
     def iterations(self) -> int:
@@ -53,8 +58,10 @@ class Replanned:
 class Replanning(AffineFeedback, ABC):
     """An NLP nominal with feedback gains about it, re-solved per episode when the cost drifts.
 
-    Subclasses choose the gains (`feedback`); the co-state G and Hessian P of the cost-to-go that
-    the rule reads are T-PFC's for every subclass, since they predict the cost an episode is charged.
+    Subclasses choose the gain they apply (`feedback_gain`) and T-PFC's variant of the expansion
+    about a plan (`expansion`): its co-state G and cost-to-go Hessian P are what the rule reads, for
+    every subclass, since they predict the cost an episode is charged. A replan's warm start rolls
+    out the active-set K, the derivative of the optimal policy, whatever gain the policy applies.
     """
 
     def __init__(
@@ -69,16 +76,28 @@ class Replanning(AffineFeedback, ABC):
         self.rule = rule
         self.planner = planner or Planner(problem)
         self.gain_computer = GainComputer(problem)
+        self._start = FirstOrderStart(problem)
         self._gains: Gains | None = None
         self._solves = OnlineSolves()
 
     @abstractmethod
-    def feedback(self, plan: Plan) -> Gains:
-        """Gains about an optimal plan, for t ≥ its start."""
+    def expansion(self, plan: Plan) -> Gains:
+        """T-PFC's gains about an optimal plan, for t ≥ its start."""
+
+    def feedback_gain(self, plan: Plan, expansion: Gains) -> np.ndarray:
+        """The K (N, m, n) the policy applies about the plan: the expansion's own by default."""
+        return expansion.K
+
+    def _gains_about(self, plan: Plan) -> Replanned:
+        expansion = self.expansion(plan)
+        exact = (
+            expansion if expansion.variant == "active-set" else self.gain_computer.compute(plan, "active-set")
+        )
+        return Replanned(plan, expansion, self.feedback_gain(plan, expansion), exact.K)
 
     @property
     def gains(self) -> Gains:
-        """The gains about the nominal (RuntimeError before `plan`)."""
+        """The gains about the nominal: the applied K with T-PFC's G and P (RuntimeError before `plan`)."""
         return planned(self._gains, self.name)
 
     def build(self) -> None:
@@ -92,9 +111,10 @@ class Replanning(AffineFeedback, ABC):
     def adopt(self, nominal: Plan) -> None:
         """Follow a nominal solved elsewhere (by a policy sharing this planner) with gains of our own."""
         start = time.perf_counter()
-        self._gains = self.feedback(nominal)
+        about = self._gains_about(nominal)
         self.gain_time_s = time.perf_counter() - start
-        self._set_nominal(nominal, self._gains.K)
+        self._gains, self._exact_K = replace(about.expansion, K=about.K), about.K_exact
+        self._set_nominal(nominal, about.K)
 
     def start(self, episodes: int) -> None:
         """Every episode on the nominal, with its cost-to-go expansion and no replans yet."""
@@ -103,6 +123,7 @@ class Replanning(AffineFeedback, ABC):
         self._plans: list[Plan] = [self.nominal] * M
         self._G = np.repeat(g.G[None], M, axis=0)
         self._P = np.repeat(g.P[None], M, axis=0)
+        self._Kx = np.repeat(self._exact_K[None], M, axis=0)
         self._solves = OnlineSolves(M)
         self._last_replan = np.full(M, -self.rule.min_interval)
 
@@ -119,19 +140,20 @@ class Replanning(AffineFeedback, ABC):
         excess = self.problem.stage_costs(X, zero_u) - self.problem.stage_costs(self._x[:, t], zero_u)
         return np.maximum(np.abs(pred_delta), excess) / max(abs(self.nominal.cost), 1e-12)
 
-    def _resolve(self, x: np.ndarray, t: int, current: Plan) -> Replanned:
-        """The tail problem from the measured state, warm from the current nominal, and its gains."""
-        plan = self.planner.solve(x, t0=t, warm=current)
-        return Replanned(plan, self.feedback(plan))
+    def _resolve(self, i: int, t: int, x: np.ndarray) -> Replanned:
+        """Episode i's tail problem from the measured state, warm from its nominal re-predicted to
+        first order, and the gains about the new plan."""
+        warm = self._start.predict(self._plans[i], self._Kx[i], self._G[i], self._P[i], x, t)
+        return self._gains_about(self.planner.solve(x, t0=t, warm=warm))
 
     def _replan(self, i: int, t: int, x: np.ndarray) -> None:
-        done = self._solves.run(i, partial(self._resolve, x, t, self._plans[i]))
+        done = self._solves.run(i, partial(self._resolve, i, t, x))
         if done is None:
             return
-        plan, g = done.plan, done.gains
+        plan, g = done.plan, done.expansion
         self._plans[i] = plan
-        self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], g.K[t:]
-        self._G[i, t:], self._P[i, t:] = g.G[t:], g.P[t:]
+        self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], done.K[t:]
+        self._G[i, t:], self._P[i, t:], self._Kx[i, t:] = g.G[t:], g.P[t:], done.K_exact[t:]
 
     def act(self, t: int, X: np.ndarray) -> np.ndarray:
         """Replan the episodes whose cost fraction is past the threshold, then the feedback law."""

@@ -9,8 +9,6 @@ isolates the gains.
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from tpfc.controllers.gains import Gains
@@ -48,8 +46,11 @@ class TLQR(Replanning):
         super().__init__(problem, guess, "tlqr", rule or ReplanRule(), planner)
         self.Q, self.Qf, self.R = weights
 
-    def feedback(self, plan: Plan) -> Gains:
-        """Riccati gains of (Q, Q_f, R) along the plan; G and P stay T-PFC's, for the replanning rule."""
-        gains = self.gain_computer.compute(plan, "paper")
+    def expansion(self, plan: Plan) -> Gains:
+        """T-PFC's (paper) gains: their G and P for the replanning rule, their K for warm starts."""
+        return self.gain_computer.compute(plan, "paper")
+
+    def feedback_gain(self, plan: Plan, expansion: Gains) -> np.ndarray:
+        """Riccati gains of (Q, Q_f, R) along the plan."""
         A, B = self.gain_computer.expand(plan.x, plan.u)[:2]
-        return replace(gains, K=lqr_gains(A, B, self.Q, self.R, self.Qf, plan.t0))
+        return lqr_gains(A, B, self.Q, self.R, self.Qf, plan.t0)

@@ -28,6 +28,6 @@ class TPFC(Replanning):
         super().__init__(problem, guess, NAMES[variant], rule or ReplanRule(), planner)
         self.variant = variant
 
-    def feedback(self, plan: Plan) -> Gains:
-        """The decoupled gains of the paper's backward recursion about the plan."""
+    def expansion(self, plan: Plan) -> Gains:
+        """The decoupled gains of the paper's backward recursion about the plan (also applied)."""
         return self.gain_computer.compute(plan, self.variant)
