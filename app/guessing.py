@@ -34,6 +34,22 @@ def reaches_goal(problem: Problem, x: np.ndarray) -> bool:
     return bool(problem.goal_distance(x[-1]) <= problem.goal_tolerance)
 
 
+def missed_goal(problem: Problem, x: np.ndarray, guess: Guess | None = None) -> str | None:
+    """The warning for a nominal that ends outside the goal tolerance (None when it reaches it):
+    Ipopt succeeds there, and mc and run would miss the goal every episode."""
+    distance = float(problem.goal_distance(x[-1]))
+    if distance <= problem.goal_tolerance:
+        return None
+    why = "the cheapest trade-off of the cost stops short"
+    if guess is not None and not guess.arrives:
+        why = "at full speed its guess's path needs longer than the horizon"
+    return (
+        f"the nominal ends {distance:.2f} m from the goal (tolerance {problem.goal_tolerance:g} m) after "
+        f"N = {problem.N} steps ({problem.N * problem.model.dt:g} s): {why}; a longer horizon "
+        "(problem.N) or a goal the vehicle can reach in that time may reach it"
+    )
+
+
 def scenario_guess(scenario: Scenario) -> Guess:
     """The cheapest candidate; with `starts` > 1, the optimum of the judged candidate that reaches
     the goal cheapest (the optimum itself, so that the planner's own solve is short)."""

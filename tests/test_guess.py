@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tpfc.app.api import plan
-from tpfc.app.guessing import reaches_goal, scenario_guess
+from tpfc.app.guessing import missed_goal, reaches_goal, scenario_guess
 from tpfc.app.scenarios import load_scenario
 from tpfc.app.worldgen import generate_world
 from tpfc.controllers.guess import GuessError, guess_candidates
@@ -59,7 +59,10 @@ def test_a_nominal_that_stops_short_of_its_goal_is_reported(tmp_path: Path) -> N
     assert nominal.plan.status in ACCEPTED
     assert pb.goal_distance(nominal.plan.x[-1]) > 0.3
     assert not nominal.reaches_goal
-    assert plan("car").reaches_goal
+    warning = missed_goal(pb, nominal.plan.x, nominal.guess)
+    assert warning is not None and "from the goal (tolerance 0.2 m) after N = 180 steps" in warning
+    car = plan("car")
+    assert car.reaches_goal and missed_goal(car.scenario.problem, car.plan.x, car.guess) is None
 
 
 class Counting(Problem):
