@@ -9,6 +9,15 @@ V_xx (a quadratic penalty on state deviations), a backtracking line search over
 projected-Newton box QP. The feedback is the K of a last backward pass at the converged
 trajectory with λ = 0 (the regularised K of the last iteration if that pass is not positive
 definite), so that on a linear-quadratic problem it is exactly the LQR gain.
+
+As a baseline (`ILQGPolicy`) iLQG starts from the NLP optimum that Ipopt reaches from the
+scenario's guess, not from the guess itself. From car-paper's guess iLQG creeps: the barriers'
+Hessians leave V_xx indefinite, λ stays high, and after 283 iterations it stops on its relative
+tolerance 0.54 % above Ipopt's optimum, at a point from which Ipopt reaches that optimum again
+(no local optimum: a raised cap would not help). Started at the optimum, iLQG confirms it (one
+iteration on every bundled scenario), so its closed loop differs from T-PFC's by the feedback
+alone — the comparison the paper's theory speaks of. Its planning time counts Ipopt's solve and
+its own iterations.
 """
 
 from __future__ import annotations
@@ -20,13 +29,14 @@ import numpy as np
 
 from tpfc.controllers.feedback import AffineFeedback
 from tpfc.controllers.gains import GainComputer
-from tpfc.controllers.planner import Plan
+from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.problem import Problem
 from tpfc.controllers.tlqr import lqr_gains
 
 LAMBDA_FACTOR, LAMBDA_MIN, LAMBDA_MAX = 1.6, 1e-6, 1e10
 ALPHAS = 10.0 ** np.linspace(0, -3, 11)
 TOL_FUN, TOL_GRAD, Z_MIN = 1e-7, 1e-4, 0.0
+CONVERGED = ("gradient", "tolerance")  # the stopping reasons that mean a local optimum
 
 
 @dataclass(frozen=True)
@@ -151,7 +161,7 @@ class ILQG:
         cost = float(pb.trajectory_cost(x[None], u[None])[0])
         lam, dlam = 1.0, 1.0
         K = np.zeros((pb.N, pb.model.nu, pb.model.nx))
-        reason, converged, it = "max_iter", False, 0
+        reason, it = "max_iter", 0
         for it in range(1, self.max_iter + 1):  # noqa: B007 - the count is reported after the loop
             back = None
             while back is None:
@@ -167,7 +177,7 @@ class ILQG:
             k, K_new, dV = back
             grad = np.mean(np.max(np.abs(k) / (np.abs(u) + 1), axis=1))
             if grad < TOL_GRAD and lam < 1e-5:
-                K, reason, converged = K_new, "gradient", True
+                K, reason = K_new, "gradient"
                 break
             # all step sizes at once: a batch of forward passes with the new feedback
             U = np.empty((len(ALPHAS), *u.shape))
@@ -188,7 +198,7 @@ class ILQG:
                 dlam = min(dlam / LAMBDA_FACTOR, 1 / LAMBDA_FACTOR)
                 lam = lam * dlam if lam * dlam > LAMBDA_MIN else 0.0
                 if improvement < TOL_FUN * abs(cost):
-                    reason, converged = "tolerance", True
+                    reason = "tolerance"
                     break
             else:
                 dlam = max(dlam * LAMBDA_FACTOR, LAMBDA_FACTOR)
@@ -199,23 +209,38 @@ class ILQG:
         final = self._backward(x, u, 0.0)  # the converged trajectory's gains, unregularised
         if final is not None:
             K = final[1]
-        return ILQGResult(x, u, K, cost, it, converged, reason, time.perf_counter() - start)
+        return ILQGResult(x, u, K, cost, it, reason in CONVERGED, reason, time.perf_counter() - start)
 
 
 class ILQGPolicy(AffineFeedback):
-    """iLQG's own trajectory and final-iteration gains as the feedback policy; it never replans."""
+    """iLQG's own trajectory and final-iteration gains as the feedback policy; it never replans.
 
-    def __init__(self, problem: Problem, guess: tuple[np.ndarray, np.ndarray], max_iter: int = 500) -> None:
+    It starts at the NLP optimum from the guess (module docstring), so its nominal is the same
+    optimum as T-PFC's and its feedback is what a comparison measures."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        guess: tuple[np.ndarray, np.ndarray],
+        max_iter: int = 500,
+        planner: Planner | None = None,
+    ) -> None:
         super().__init__(problem, guess, "ilqg")
         self.solver = ILQG(problem, max_iter)
+        self.planner = planner or Planner(problem)
 
     def build(self) -> None:
-        """Nothing to compile: the derivative functions are built with the solver."""
+        """Compile the planner that finds iLQG's start (its derivative functions exist already)."""
+        self.planner.build()
 
     def plan(self, x0: np.ndarray) -> None:
-        """iLQG from the guess: its trajectory is the nominal, its last backward pass's K the gains."""
-        r = self.solver.solve(x0, self.guess)  # its gains come with its solve: gain_time_s stays 0
+        """Ipopt from the guess, then iLQG from that optimum: its trajectory is the nominal, its last
+        backward pass's K the gains; the planning time counts both solves."""
+        start = self.planner.solve(x0, guess=self.guess)
+        r = self.solver.solve(x0, (start.x, start.u))  # its gains come with its solve: gain_time_s stays 0
         n = self.problem.model.nx
-        self._set_nominal(
-            Plan(r.x, r.u, 0, r.cost, r.reason, r.iterations, r.time_s, np.zeros(n), np.zeros(0)), r.K
+        solve_s = start.solve_time_s + r.time_s
+        plan = Plan(
+            r.x, r.u, 0, r.cost, r.reason, r.iterations, solve_s, np.zeros(n), np.zeros_like(r.u), "ilqg"
         )
+        self._set_nominal(plan, r.K)

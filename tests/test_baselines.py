@@ -10,9 +10,11 @@ from tests.test_gains import linear_quadratic_problem
 from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.controllers.gains import GainComputer
-from tpfc.controllers.ilqg import ILQG, box_qp
+from tpfc.controllers.guess import detour_line
+from tpfc.controllers.ilqg import CONVERGED, ILQG, ILQGPolicy, box_qp
 from tpfc.controllers.nmpc import NMPC
 from tpfc.controllers.planner import Planner
+from tpfc.controllers.rrt import kinodynamic_rrt
 from tpfc.controllers.tlqr import TLQR
 
 
@@ -27,12 +29,36 @@ def test_ilqg_reaches_the_lq_optimum_and_its_gain_is_lqrs() -> None:
     np.testing.assert_allclose(result.K, lqr, atol=1e-9)
 
 
+def rrt_guess(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """A guess iLQG's tracker can follow: the kinodynamic RRT's branch (a dynamically consistent
+    path) for the ground vehicles, the detour line for the quadrotor."""
+    pb = scenario(name).problem
+    if pb.model.point_dim != 2:
+        return detour_line(pb)
+    branch = kinodynamic_rrt(pb, seed=0, max_barrier=2000.0, max_nodes=10000)
+    return branch.x, branch.u
+
+
 @pytest.mark.parametrize("name", ["quadrotor", "trailers-paper"])
-def test_ilqg_from_the_rrt_guess_converges_to_ipopts_optimum(name: str) -> None:
-    pb, policy = scenario(name).problem, planned(name)
-    result = ILQG(pb, max_iter=300).solve(pb.x0, policy.guess)
+def test_ilqg_from_an_rrt_guess_converges_to_the_optimum_ipopt_reaches_from_it(name: str) -> None:
+    pb, guess = scenario(name).problem, rrt_guess(name)
+    ipopt = Planner(pb).solve(pb.x0, guess=guess)
+    result = ILQG(pb, max_iter=300).solve(pb.x0, guess)
     assert result.converged, result.reason
-    assert result.cost == pytest.approx(policy.nominal.cost, rel=1e-3)
+    assert result.cost == pytest.approx(ipopt.cost, rel=1e-3)
+
+
+def test_ilqg_on_car_paper_converges_to_ipopts_optimum_from_the_same_guess() -> None:
+    """Its start is Ipopt's optimum from the guess (from the guess itself iLQG stops 0.5 % short of
+    it, controllers.ilqg); iLQG must confirm that optimum and keep it as its nominal."""
+    base = planned("car-paper")
+    policy = ILQGPolicy(base.problem, base.guess)
+    policy.plan(base.problem.x0)
+    nominal = policy.nominal
+    assert nominal.status in CONVERGED and nominal.iterations < 20
+    assert nominal.cost == pytest.approx(base.nominal.cost, rel=1e-6)
+    np.testing.assert_allclose(nominal.u, base.nominal.u, atol=1e-3)
+    assert nominal.solve_time_s > 0  # Ipopt's solve and its own iterations
 
 
 def test_box_qp_solves_a_bound_constrained_quadratic() -> None:
