@@ -78,15 +78,22 @@ def plan(scenario: Scenario | str, variant: Variant = "paper", solver: str | Non
 
 
 def monte_carlo(
-    scenario: Scenario | str, method: str, eps: float, runs: int, seed: int = 0, progress: bool = False
+    scenario: Scenario | str,
+    method: str,
+    eps: float,
+    runs: int,
+    seed: int = 0,
+    progress: bool = False,
+    replan: bool = True,
 ) -> MonteCarlo:
-    """`runs` episodes of `method` at noise ε on the model, all methods on the same draws per seed."""
+    """`runs` episodes of `method` at noise ε on the model, all methods on the same draws per seed;
+    `replan=False` keeps T-PFC and T-LQR on their own nominal (`methods.make_policy`)."""
     sc = _scenario(scenario)
     start = time.perf_counter()
-    policy = make_policy(sc, method, scenario_guess(sc))
+    policy = make_policy(sc, method, scenario_guess(sc), replan=replan)
     policy.plan(sc.problem.x0)
     batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, eps, seed), range(runs), progress)
-    summary = {"scenario": sc.name, "seed": seed, "nominal_cost": policy.nominal.cost}
+    summary = {"scenario": sc.name, "seed": seed, "replan": replan, "nominal_cost": policy.nominal.cost}
     summary |= summarize(method, eps, batch, time.perf_counter() - start)
     return MonteCarlo(summary, batch, policy.nominal)
 

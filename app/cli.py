@@ -8,8 +8,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
 from tpfc.app.jsonio import write_json
 from tpfc.app.methods import METHODS
 
@@ -65,23 +63,29 @@ def cmd_plan(args: argparse.Namespace) -> None:
         plot_run(sc.problem, sc.summary_meshes(), plan.x, plan.u, args.plot, title=f"{sc.name}: nominal")
 
 
+def _with_null_count(payload: dict[str, object]) -> dict[str, object]:
+    """The payload and how many of its values are not finite (written as null by the strict writer)."""
+    from tpfc.app.jsonio import strict
+
+    return payload | {"non_finite_nulled": strict(payload)[1]}
+
+
 def cmd_mc(args: argparse.Namespace) -> None:
     from tpfc.app.api import monte_carlo
+    from tpfc.app.experiments.runner import describe
     from tpfc.app.report.plots import plot_run
     from tpfc.app.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
-    mc = monte_carlo(sc, args.method, args.eps, args.runs, args.seed, progress=sys.stderr.isatty())
-    summary, nom = mc.summary, mc.nominal
+    progress = sys.stderr.isatty()
+    mc = monte_carlo(sc, args.method, args.eps, args.runs, args.seed, progress, not args.no_replan)
+    s, nom = mc.summary, mc.nominal
     print(
-        f"{sc.name} {args.method} eps={args.eps} runs={args.runs} seed={args.seed}: "
-        f"cost mean {summary['cost_mean']:.6g} median {summary['cost_median']:.6g} "
-        f"std {summary['cost_std']:.4g} (nominal {nom.cost:.6g}); "
-        f"collision rate {summary['collision_rate']:.3f}, goal rate {summary['goal_rate']:.3f}, "
-        f"replans/episode {summary['replans_mean']:.2f}, diverged {summary['diverged_rate']:.3f}, "
-        f"{summary['wall_time_s']:.2f} s"
+        f"{sc.name} {args.method} eps={args.eps} runs={args.runs} seed={args.seed}"
+        f"{' no replanning' if args.no_replan else ''}: {describe(s)}; "
+        f"nominal {nom.cost:.6g}, {s['wall_time_s']:.2f} s"
     )
-    _write_json(args.json, summary)
+    _write_json(args.json, _with_null_count(s))
     if args.plot:
         title = f"{sc.name}: {args.method}, ε = {args.eps}"
         plot_run(
@@ -155,8 +159,9 @@ def cmd_control(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
-    from tpfc.app.experiments.sweep import parse_grid, sweep
-    from tpfc.app.report.figures import fingerprint, write_figures
+    from tpfc.app.experiments.analysis import print_report, report
+    from tpfc.app.experiments.sweep import parse_grid, stored_name, sweep
+    from tpfc.app.report.figures import write_figures
     from tpfc.app.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
@@ -175,6 +180,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
             args.workers,
             args.cluster,
             progress,
+            not args.no_replan,
         )
     except KeyboardInterrupt:
         from tpfc.app.experiments.store import Store
@@ -187,18 +193,12 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     print(
         f"{sc.name}: {store.count()} episodes in {args.store} ({time.perf_counter() - start:.1f} s this run)"
     )
-    print(f"{'method':12s} {'eps':>6s} {'runs':>5s} {'cost mean':>12s} {'median':>12s} {'std':>10s} "
-          f"{'collision':>9s} {'goal':>6s} {'replans':>8s}")  # fmt: skip
-    for method, eps, runs, mean, median, std, coll, goal, replans in store.table(sc.name):
-        print(f"{method:12s} {eps:6.3f} {runs:5d} {mean:12.6g} {median:12.6g} {std:10.4g} {coll:9.3f} "
-              f"{goal:6.3f} {replans:8.2f}")  # fmt: skip
-    if "nmpc" in methods:
-        small = float(np.median([e for e in grid if e > 0]))
-        low = fingerprint(store, sc.name, max_eps=small)
-        for method, (_, _, slope) in fingerprint(store, sc.name).items():
-            print(f"|J_{method} − J_nmpc| ~ ε^{slope:.2f} (all ε), ε^{low[method][2]:.2f} (ε ≤ {small:g})")
+    rep = report(store, sc.name, methods, not args.no_replan)
+    print_report(rep)
+    _write_json(args.json, _with_null_count(rep | {"seed": args.seed, "runs": args.runs, "eps_grid": grid}))
     if args.plots:
-        for path in write_figures(store, sc, args.plots):
+        labels = [stored_name(m, not args.no_replan) for m in methods]
+        for path in write_figures(store, sc, args.plots, labels):
             print(f"wrote {path}")
     store.close()
 
@@ -207,8 +207,17 @@ def cmd_bench(args: argparse.Namespace) -> None:
     from tpfc.app.experiments.bench import bench
     from tpfc.app.scenarios import load_scenario
 
-    result = bench(load_scenario(args.scenario), args.methods.split(","), args.runs, args.eps, args.seed)
-    _write_json(args.json, result)
+    sc, methods = load_scenario(args.scenario), args.methods.split(",")
+    result = bench(sc, methods, args.runs, args.eps, args.seed, not args.no_replan)
+    _write_json(args.json, _with_null_count(result))
+
+
+def _no_replan_option(s: argparse.ArgumentParser) -> None:
+    s.add_argument(
+        "--no-replan",
+        action="store_true",
+        help="T-PFC and T-LQR never replan: each feedback about its own nominal (NMPC re-solves anyway)",
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -232,6 +241,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--json", type=Path)
     s.add_argument("--plot", type=Path, help="PNG of nominal and closed-loop paths")
+    _no_replan_option(s)
     s.set_defaults(func=cmd_mc)
 
     s = sub.add_parser("run", help="one closed-loop episode: vehicle and companion over MAVLink by default")
@@ -299,15 +309,18 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, help="processes (default: one per core)")
     s.add_argument("--cluster", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
     s.add_argument("--plots", type=Path, help="directory for the figures (PNG and PDF)")
+    s.add_argument("--json", type=Path, help="write the table and the fingerprint's slopes here")
+    _no_replan_option(s)
     s.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("bench", help="time planning, gains and online control per method")
     s.add_argument("scenario")
     s.add_argument("--methods", default="tpfc,tpfc-active,tlqr,ilqg,nmpc")
-    s.add_argument("--runs", type=int, default=20, help="model episodes per method for the mean cost")
+    s.add_argument("--runs", type=int, default=20, help="model episodes per method for the cost statistics")
     s.add_argument("--eps", type=float, default=0.05)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--json", type=Path)
+    _no_replan_option(s)
     s.set_defaults(func=cmd_bench)
     return p
 

@@ -61,7 +61,7 @@ def _tlqr(sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
 def _ilqg(sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
     from tpfc.controllers.ilqg import ILQGPolicy
 
-    return ILQGPolicy(sc.problem, guess, sc.spec.ilqg.max_iter)
+    return ILQGPolicy(sc.problem, guess, sc.spec.ilqg.max_iter, _planner(sc))
 
 
 def _nmpc(dual_warm: bool, sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
@@ -92,6 +92,18 @@ def find_method(name: str) -> Method:
         raise ValueError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}") from None
 
 
-def make_policy(scenario: Scenario, method: str, guess: Guess) -> Policy:
-    """A fresh policy (its own compiled solver) for `method` on `scenario`."""
-    return find_method(method).factory(scenario, (guess.x, guess.u))
+def make_policy(scenario: Scenario, method: str, guess: Guess, replan: bool = True) -> Policy:
+    """A fresh policy (its own compiled solver) for `method` on `scenario`.
+
+    `replan=False` (`--no-replan`) gives the methods that follow a nominal with a replanning rule
+    (T-PFC, T-LQR) the rule with threshold 0: their feedback about their own nominal, never
+    re-solved, which is the closed loop the paper's theory speaks of. iLQG never replans anyway,
+    and NMPC is by its nature a re-solve at every step: it is left as it is, the reference the
+    linear feedbacks are measured against.
+    """
+    from tpfc.controllers.replanning import Replanning, ReplanRule
+
+    policy = find_method(method).factory(scenario, (guess.x, guess.u))
+    if not replan and isinstance(policy, Replanning):
+        policy.rule = ReplanRule(0.0, policy.rule.min_interval)
+    return policy

@@ -1,13 +1,16 @@
-"""Closed loop on the noisy model: common random numbers, ε = 0, feedback, replanning, NaNs."""
+"""Closed loop on the noisy model: common random numbers, ε = 0, feedback, replanning (and not), NaNs."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from tests.conftest import planned
+from tests.conftest import planned, scenario
 from tpfc.app.experiments.model_plant import ModelPlant, episode_noise
 from tpfc.app.experiments.runner import run_episodes, summarize
+from tpfc.app.guessing import Guess
+from tpfc.app.methods import make_policy
+from tpfc.controllers.nmpc import NMPC
 from tpfc.controllers.replanning import ReplanRule
 from tpfc.controllers.tpfc import TPFC
 
@@ -101,7 +104,25 @@ def test_a_diverged_episode_is_reported_and_spares_the_others() -> None:
     assert np.isnan(batch.cost[0]) and np.isfinite(batch.cost[1:]).all()
     summary = summarize("tpfc", 0.02, batch, 0.0)
     assert summary["diverged_rate"] == pytest.approx(1 / 3) and summary["costs"][0] is None
-    assert summary["cost_mean"] == pytest.approx(np.mean(batch.cost[1:]))
+    assert (
+        summary["cost_mean"] == pytest.approx(np.mean(batch.cost[1:])) and summary["cost_mean_excluded"] == 1
+    )
+    assert summary["cost_median"] == max(batch.cost[1:])  # the lost episode ranks worst, not dropped
+    assert summary["runs"] == 3 and summary["diverged_rate_ci"][0] > 0
+
+
+def test_without_replanning_the_feedback_stays_on_its_own_nominal() -> None:
+    base = planned("car-paper", "tpfc-active")
+    sc, pb = scenario("car-paper"), base.problem
+    policy = make_policy(sc, "tpfc-active", Guess(*base.guess, 0.0), replan=False)
+    assert isinstance(policy, TPFC) and policy.rule.threshold == 0
+    policy.adopt(base.nominal)
+    still = run_episodes(pb, policy, ModelPlant(pb, 0.1, seed=1), range(4))
+    replanned = run_episodes(pb, fresh("car-paper", "tpfc-active"), ModelPlant(pb, 0.1, seed=1), range(4))
+    assert still.replans.sum() == 0 < replanned.replans.sum()
+    assert isinstance(
+        make_policy(sc, "nmpc", Guess(*base.guess, 0.0), replan=False), NMPC
+    )  # re-solves anyway
 
 
 def test_negative_noise_is_refused() -> None:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tpfc.app.experiments.analysis import fingerprint, table
 from tpfc.app.experiments.store import Store
 from tpfc.app.experiments.sweep import parse_grid, plan_units, sweep
 
@@ -72,14 +73,15 @@ def test_a_sweep_killed_halfway_resumes_and_stores_every_episode_once(
 
 def test_the_same_seed_gives_the_same_sweep_table_and_a_resume_runs_nothing(tmp_path: Path) -> None:
     args = ("quadrotor", ["tpfc", "tlqr"], [0.0, 0.08], 4)
+    rows = lambda store: table(store, "quadrotor", ["tpfc", "tlqr"])  # noqa: E731
     a = sweep(*args, tmp_path / "a.sqlite", seed=5, workers=1, progress=False)
     b = sweep(*args, tmp_path / "b.sqlite", seed=5, workers=1, progress=False)
-    assert a.table("quadrotor") == b.table("quadrotor")
+    assert rows(a) == rows(b) and len(rows(a)) == 4
     c = sweep(*args, tmp_path / "c.sqlite", seed=6, workers=1, progress=False)
-    assert a.table("quadrotor") != c.table("quadrotor")
+    assert rows(a) != rows(c)
     assert plan_units(a, "quadrotor", "quadrotor", ["tpfc", "tlqr"], [0.0, 0.08], 4, 5) == []
     again = sweep(*args, tmp_path / "a.sqlite", seed=5, workers=1, progress=False)
-    assert again.count() == 16 and again.table("quadrotor") == b.table("quadrotor")
+    assert again.count() == 16 and rows(again) == rows(b)
 
 
 def test_a_dask_cluster_gives_the_same_episodes_as_local_workers(tmp_path: Path) -> None:
@@ -90,7 +92,7 @@ def test_a_dask_cluster_gives_the_same_episodes_as_local_workers(tmp_path: Path)
         n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
     ) as cluster:
         remote = sweep(*args, tmp_path / "dask.sqlite", cluster=cluster.scheduler_address, progress=False)
-    assert remote.table("quadrotor") == local.table("quadrotor")
+    assert table(remote, "quadrotor", ["tpfc-active"]) == table(local, "quadrotor", ["tpfc-active"])
 
 
 def test_the_store_refuses_nothing_twice(tmp_path: Path) -> None:
@@ -109,7 +111,7 @@ def test_noise_grids_parse_inclusively_and_bad_ones_are_clear() -> None:
 
 
 def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None:
-    from tpfc.app.report.figures import fingerprint, write_figures
+    from tpfc.app.report.figures import write_figures
     from tpfc.app.scenarios import load_scenario
 
     store = sweep(
@@ -120,8 +122,22 @@ def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None
     for stem in ("cost", "collisions-replans", "controls", "fingerprint"):
         assert {f"quadrotor-{stem}.png", f"quadrotor-{stem}.pdf"} <= names
     assert all(p.stat().st_size > 1000 for p in paths)
-    eps, gap, slope = fingerprint(store, "quadrotor")["tpfc"]
-    assert list(eps) == [0.05, 0.1] and np.all(gap >= 0) and np.isfinite(slope)
+    fit = fingerprint(store, "quadrotor", ["tpfc", "nmpc"])["tpfc"]
+    assert list(fit.eps) == [0.05, 0.1] and np.all(fit.gap >= 0) and np.isfinite(fit.slope)
+    assert fit.clean.tolist() == [3, 3] and fit.ci[0] <= fit.ci[1]
+    rows = table(store, "quadrotor", ["tpfc", "nmpc"])
+    assert all(r["paired_runs"] == 3 and r["median_ratio_ci"][0] <= r["median_ratio"] for r in rows[:3])
+
+
+def test_a_no_replan_sweep_is_stored_apart_and_shares_nmpcs_episodes(tmp_path: Path) -> None:
+    path = tmp_path / "n.sqlite"
+    store = sweep(
+        "quadrotor", ["tpfc-active", "nmpc"], [0.1], 2, path, workers=1, progress=False, replan=False
+    )
+    assert sorted(store.methods("quadrotor")) == ["nmpc", "tpfc-active:no-replan"]
+    assert plan_units(store, "quadrotor", "quadrotor", ["nmpc"], [0.1], 2, 0, replan=True) == []
+    units = plan_units(store, "quadrotor", "quadrotor", ["tpfc-active"], [0.1], 2, 0, replan=True)
+    assert [u.episodes for u in units] == [(0, 1)]  # the replanning episodes are not those
 
 
 def test_a_store_refuses_episodes_of_an_edited_scenario(tmp_path: Path) -> None:

@@ -4,7 +4,8 @@ It knows nothing about which controller it runs. Per episode it records the incu
 (the same stage and terminal cost the planner minimises, on the controls the plant actually
 applied: the physics plant adds actuator noise and saturates),
 whether a guarded point entered an obstacle, whether the goal was reached at the end, and
-whether the state stopped being finite (a diverged episode, excluded from cost statistics).
+whether the state stopped being finite (a diverged episode: its cost is NaN, and the statistics
+rank it as the worst cost, never dropping it — see `statistics`).
 """
 
 from __future__ import annotations
@@ -12,10 +13,12 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
+from tpfc.app.experiments.statistics import summary
 from tpfc.controllers.policy import BatchPlant, Policy
 from tpfc.controllers.problem import Problem
 
@@ -88,20 +91,30 @@ def evaluate(
 
 
 def summarize(method: str, eps: float, batch: Episodes, wall_time_s: float) -> dict[str, object]:
-    """The `mc` JSON summary of DESIGN.md (costs over the episodes that did not diverge)."""
-    finite = batch.cost[~batch.diverged]
-    stat = (lambda f: float(f(finite))) if finite.size else (lambda f: float("nan"))
-    return {
-        "method": method,
-        "eps": eps,
-        "runs": int(batch.cost.size),
-        "cost_mean": stat(np.mean),
-        "cost_median": stat(np.median),
-        "cost_std": stat(np.std),
-        "collision_rate": float(batch.collided.mean()),
-        "goal_rate": float(batch.reached.mean()),
-        "diverged_rate": float(batch.diverged.mean()),
-        "replans_mean": float(batch.replans.mean()),
-        "wall_time_s": wall_time_s,
-        "costs": [None if np.isnan(c) else float(c) for c in batch.cost],
-    }
+    """The `mc` JSON summary of DESIGN.md: robust statistics over every episode, the lost ones
+    ranking worst; `costs` per episode (None where the cost is not finite)."""
+    stats = summary(batch.cost, batch.collided, batch.reached, batch.diverged, batch.replans)
+    return (
+        {"method": method, "eps": eps}
+        | stats
+        | {
+            "wall_time_s": wall_time_s,
+            "costs": [float(c) if np.isfinite(c) else None for c in batch.cost],
+        }
+    )
+
+
+def describe(s: dict[str, Any]) -> str:
+    """One line of an `mc` summary: which statistic each number is, with its interval."""
+
+    def ci(key: str, fmt: str = ".3f") -> str:
+        lo, hi = s[f"{key}_ci"]
+        return f"{s[key]:{fmt}} [{lo:{fmt}}, {hi:{fmt}}]"
+
+    return (
+        f"cost median {ci('cost_median', '.6g')} (95 % bootstrap), cost mean {s['cost_mean']:.6g} "
+        f"(std {s['cost_std']:.4g}; {s['cost_mean_excluded']} non-finite left out), trimmed mean "
+        f"{s['cost_trimmed_mean']:.6g} ({s['cost_trimmed_excluded']} trimmed); collision rate "
+        f"{ci('collision_rate')}, goal rate {ci('goal_rate')}, diverged {ci('diverged_rate')} "
+        f"(Wilson 95 %); replans/episode {s['replans_mean']:.2f}"
+    )

@@ -55,6 +55,31 @@ class EpisodeRow:
 
 
 @dataclass(frozen=True)
+class Outcomes:
+    """Stored episodes of one method at one ε: keys (seed, episode) and per-episode arrays."""
+
+    keys: list[tuple[int, int]]
+    cost: np.ndarray  # NaN where no finite cost was stored
+    collided: np.ndarray
+    reached: np.ndarray
+    diverged: np.ndarray
+    replans: np.ndarray
+
+    @classmethod
+    def of(cls, rows: list[tuple]) -> Outcomes:
+        """From (seed, episode, cost, collided, reached, diverged, replans) rows."""
+        seed, episode, cost, collided, reached, diverged, replans = zip(*rows, strict=True)
+        return cls(
+            keys=list(zip(seed, episode, strict=True)),
+            cost=np.array([np.nan if c is None else c for c in cost], dtype=float),
+            collided=np.array(collided, dtype=bool),
+            reached=np.array(reached, dtype=bool),
+            diverged=np.array(diverged, dtype=bool),
+            replans=np.array(replans, dtype=int),
+        )
+
+
+@dataclass(frozen=True)
 class NominalRow:
     scenario: str
     method: str
@@ -110,46 +135,17 @@ class Store:
             )
             return self.db.total_changes - before
 
-    def table(self, scenario: str) -> list[tuple]:
-        """Per (method, eps): runs, mean, median and std of cost, collision, goal and replan rates."""
-        rows = self.db.execute(
-            "SELECT method, eps, cost, collided, reached, replans FROM episodes WHERE scenario=? "
-            "ORDER BY method, eps, seed, episode",
-            (scenario,),
-        ).fetchall()
-        groups: dict[tuple[str, float], list[tuple]] = {}
-        for r in rows:
-            groups.setdefault((r[0], r[1]), []).append(r[2:])
-        out = []
-        for (method, eps), items in sorted(groups.items()):
-            cost = np.array([np.nan if c is None else c for c, *_ in items])
-            finite = cost[np.isfinite(cost)]
-            stats = (
-                (float(np.mean(finite)), float(np.median(finite)), float(np.std(finite)))
-                if finite.size
-                else ((np.nan,) * 3)
-            )
-            out.append(
-                (
-                    method,
-                    eps,
-                    len(items),
-                    *stats,
-                    float(np.mean([i[1] for i in items])),
-                    float(np.mean([i[2] for i in items])),
-                    float(np.mean([i[3] for i in items])),
-                )
-            )
-        return out
-
-    def costs(self, scenario: str, method: str) -> dict[float, dict[tuple[int, int], float]]:
-        """eps -> {(seed, episode): cost} for pairing methods on common random numbers."""
-        out: dict[float, dict[tuple[int, int], float]] = {}
-        for eps, seed, ep, cost in self.db.execute(
-            "SELECT eps, seed, episode, cost FROM episodes WHERE scenario=? AND method=?", (scenario, method)
+    def outcomes(self, scenario: str, method: str) -> dict[float, Outcomes]:
+        """eps -> the stored episodes of one method, ordered by (seed, episode): what the
+        statistics and the pairing of methods on common random numbers read."""
+        rows: dict[float, list[tuple]] = {}
+        for eps, *rest in self.db.execute(
+            "SELECT eps, seed, episode, cost, collided, reached, diverged, replans FROM episodes "
+            "WHERE scenario=? AND method=? ORDER BY eps, seed, episode",
+            (scenario, method),
         ):
-            out.setdefault(eps, {})[(seed, ep)] = np.nan if cost is None else cost
-        return out
+            rows.setdefault(eps, []).append(rest)
+        return {eps: Outcomes.of(items) for eps, items in rows.items()}
 
     def controls(self, scenario: str, method: str, eps: float) -> np.ndarray:
         """All stored control sequences (M, N, m) of one method at one noise level."""

@@ -5,6 +5,10 @@ of its episodes is hundreds of solves). Workers plan once per (scenario, method)
 run their unit on the model plant — every method sees the same noise draws, episode k of seed s
 drawing from stream (s, k) — and return rows; the parent writes each finished unit to the store
 at once. Units already stored are skipped, so a killed sweep resumes where it stopped.
+
+With `replan=False` (`--no-replan`) the methods that follow a nominal are stored under
+`METHOD:no-replan`, so one store can hold both kinds of episode; NMPC, which re-solves at every
+step whatever the flag, keeps its name and its episodes serve both.
 """
 
 from __future__ import annotations
@@ -41,6 +45,15 @@ class Unit:
     eps: float
     seed: int
     episodes: tuple[int, ...]
+    replan: bool = True
+
+
+NO_REPLAN = ":no-replan"
+
+
+def stored_name(method: str, replan: bool) -> str:
+    """The method's name in the store: marked when `--no-replan` changes what its episodes are."""
+    return method if replan or find_method(method).solves_every_step else method + NO_REPLAN
 
 
 def scenario_digest(path: Path) -> str:
@@ -68,33 +81,40 @@ def parse_grid(text: str) -> list[float]:
 
 
 def plan_units(
-    store: Store, scenario: str, name: str, methods: list[str], grid: list[float], runs: int, seed: int
+    store: Store,
+    scenario: str,
+    name: str,
+    methods: list[str],
+    grid: list[float],
+    runs: int,
+    seed: int,
+    replan: bool = True,
 ) -> list[Unit]:
     """The units of the episodes not yet in the store."""
     units = []
     for method in methods:
         for eps in grid:
-            todo = sorted(set(range(runs)) - store.done(name, method, eps, seed))
+            todo = sorted(set(range(runs)) - store.done(name, stored_name(method, replan), eps, seed))
             size = 1 if find_method(method).solves_every_step else BATCH
             units += [
-                Unit(scenario, method, eps, seed, tuple(todo[i : i + size]))
+                Unit(scenario, method, eps, seed, tuple(todo[i : i + size]), replan)
                 for i in range(0, len(todo), size)
             ]
     return units
 
 
-_POLICIES: dict[tuple[str, str], Policy] = {}
+_POLICIES: dict[tuple[str, str, bool], Policy] = {}
 # A policy holds per-episode state and one Ipopt solver (Ipopt with MUMPS is not thread-safe), so
 # units in one process run one at a time, whatever threads a Dask worker gives them.
 _UNIT_LOCK = threading.Lock()
 
 
-def _policy(scenario: str, method: str) -> Policy:
-    """Plan once per worker process and (scenario, method)."""
-    key = (scenario, method)
+def _policy(scenario: str, method: str, replan: bool) -> Policy:
+    """Plan once per worker process and (scenario, method, replanning or not)."""
+    key = (scenario, method, replan)
     if key not in _POLICIES:
         sc = load_scenario(scenario)
-        policy = make_policy(sc, method, scenario_guess(sc))
+        policy = make_policy(sc, method, scenario_guess(sc), replan=replan)
         policy.plan(sc.problem.x0)
         _POLICIES[key] = policy
     return _POLICIES[key]
@@ -105,16 +125,17 @@ def run_unit(unit: Unit) -> tuple[list[EpisodeRow], NominalRow]:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sc = load_scenario(unit.scenario)
     with _UNIT_LOCK:
-        policy = _policy(unit.scenario, unit.method)
+        policy = _policy(unit.scenario, unit.method, unit.replan)
         batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, unit.eps, unit.seed), unit.episodes)
+    method = stored_name(unit.method, unit.replan)
     rows = [
         EpisodeRow(
             sc.name,
-            unit.method,
+            method,
             unit.eps,
             unit.seed,
             int(e),
-            None if np.isnan(batch.cost[i]) else float(batch.cost[i]),
+            float(batch.cost[i]) if np.isfinite(batch.cost[i]) else None,
             bool(batch.collided[i]),
             bool(batch.reached[i]),
             bool(batch.diverged[i]),
@@ -126,7 +147,7 @@ def run_unit(unit: Unit) -> tuple[list[EpisodeRow], NominalRow]:
     ]
     nom = policy.nominal
     plan_s = policy.stats().plan_time_s
-    return rows, NominalRow(sc.name, unit.method, nom.cost, pack(nom.x), pack(nom.u), plan_s)
+    return rows, NominalRow(sc.name, method, nom.cost, pack(nom.x), pack(nom.u), plan_s)
 
 
 def _local(units: list[Unit], workers: int) -> Iterator[tuple[list[EpisodeRow], NominalRow]]:
@@ -163,6 +184,7 @@ def sweep(
     workers: int | None = None,
     cluster: str | None = None,
     progress: bool = True,
+    replan: bool = True,
 ) -> Store:
     """Run every missing episode of the sweep into the store; returns the (open) store."""
     unknown = [m for m in methods if m not in METHODS]
@@ -172,7 +194,7 @@ def sweep(
     store = Store(store_path)
     store.claim(sc.name, scenario_digest(sc.path))
     name = sc.name
-    units = plan_units(store, scenario, name, methods, grid, runs, seed)
+    units = plan_units(store, scenario, name, methods, grid, runs, seed, replan)
     total = sum(len(u.episodes) for u in units)
     source = _cluster(units, cluster) if cluster else _local(units, workers or os.cpu_count() or 1)
     with tqdm(total=total, desc=f"sweep {name}", unit="episode", disable=not progress or total == 0) as bar:

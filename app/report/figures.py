@@ -1,10 +1,12 @@
-"""Figures and tables from a sweep store (matplotlib; each figure written as PNG and PDF).
+"""Figures from a sweep store (matplotlib; each figure written as PNG and PDF).
 
-cost against ε per method (mean with an inter-quartile band, and the median; log scale when the
-costs span decades), cost normalised by the nominal's, collision rate and replans against ε, the
-nominal and the averaged closed-loop controls (the paper's Fig. 3), closed-loop paths over the
-world (Figs. 4–6), and the theory's fingerprint: |J_method − J_NMPC| against ε on log-log axes
-with fitted slopes, pairing episodes on their common noise draws.
+The median cost against ε per method with its 95 % bootstrap band (a diverged episode ranks
+worst; log scale when the costs span decades), the median normalised by the method's nominal
+cost, the collision rate with its Wilson band and the replans against ε, the nominal and the
+averaged closed-loop controls (the paper's Fig. 3), closed-loop paths over the world
+(Figs. 4–6), and the theory's fingerprint: |mean paired J − J_NMPC| on the clean episodes
+against ε on log-log axes, with the fitted slopes and their bootstrap intervals
+(`experiments.analysis`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from tpfc.app.experiments.analysis import fingerprint, table
 from tpfc.app.experiments.store import Store
 from tpfc.app.report.plots import plot_run
 from tpfc.app.scenarios import Scenario
@@ -31,81 +34,63 @@ def _save(fig: plt.Figure, out: Path, stem: str) -> list[Path]:
     return paths
 
 
-def _per_method(store: Store, name: str) -> dict[str, dict[str, np.ndarray]]:
-    """method -> arrays over ε of the stored summary (from Store.table)."""
+def _per_method(rows: list[dict]) -> dict[str, dict[str, np.ndarray]]:
+    """method -> arrays over ε of the sweep table's statistics (from `analysis.table`)."""
     out: dict[str, dict[str, list]] = {}
-    for method, eps, _runs, mean, median, _std, coll, _goal, replans in store.table(name):
-        d = out.setdefault(method, {k: [] for k in ("eps", "mean", "median", "q1", "q3", "coll", "replans")})
-        costs = np.array([c for c in store.costs(name, method)[eps].values() if np.isfinite(c)])
-        d["eps"].append(eps)
-        d["mean"].append(mean)
-        d["median"].append(median)
-        d["q1"].append(np.percentile(costs, 25) if costs.size else np.nan)
-        d["q3"].append(np.percentile(costs, 75) if costs.size else np.nan)
-        d["coll"].append(coll)
-        d["replans"].append(replans)
-    return {m: {k: np.asarray(v) for k, v in d.items()} for m, d in out.items()}
+    for r in rows:
+        d = out.setdefault(r["method"], {})
+        for key, value in (
+            ("eps", r["eps"]),
+            ("median", r["cost_median"]),
+            ("median_lo", r["cost_median_ci"][0]),
+            ("median_hi", r["cost_median_ci"][1]),
+            ("coll", r["collision_rate"]),
+            ("coll_lo", r["collision_rate_ci"][0]),
+            ("coll_hi", r["collision_rate_ci"][1]),
+            ("replans", r["replans_mean"]),
+        ):
+            d.setdefault(key, []).append(value)
+    return {m: {k: np.asarray(v, dtype=float) for k, v in d.items()} for m, d in out.items()}
 
 
-def fingerprint(
-    store: Store, name: str, reference: str = "nmpc", max_eps: float = np.inf
-) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
-    """method -> (ε, |mean over paired episodes of J_method − J_ref|, fitted log-log slope), on
-    the noise levels up to `max_eps` (the theory is a small-noise expansion)."""
-    ref = store.costs(name, reference)
-    out = {}
-    for method in store.methods(name):
-        if method == reference:
-            continue
-        mine = store.costs(name, method)
-        eps_list, gaps = [], []
-        for eps in sorted(set(mine) & set(ref)):
-            keys = [
-                k
-                for k in mine[eps]
-                if k in ref[eps] and np.isfinite(mine[eps][k]) and np.isfinite(ref[eps][k])
-            ]
-            if 0 < eps <= max_eps and keys:
-                eps_list.append(eps)
-                gaps.append(abs(np.mean([mine[eps][k] - ref[eps][k] for k in keys])))
-        e, g = np.array(eps_list), np.array(gaps)
-        ok = g > 0
-        slope = float(np.polyfit(np.log(e[ok]), np.log(g[ok]), 1)[0]) if ok.sum() >= 2 else float("nan")
-        out[method] = (e, g, slope)
-    return out
+def _log_if_wide(ax: plt.Axes, values: np.ndarray) -> None:
+    finite = values[np.isfinite(values) & (values > 0)]
+    if finite.size and finite.max() / finite.min() > 100:
+        ax.set_yscale("log")
 
 
-def write_figures(store: Store, sc: Scenario, out: Path) -> list[Path]:
-    """Every figure of the module docstring for the scenario's stored sweep; the files written."""
+def write_figures(store: Store, sc: Scenario, out: Path, methods: list[str] | None = None) -> list[Path]:
+    """Every figure of the module docstring for the scenario's stored sweep of `methods` (default:
+    every stored method); the files written."""
     name, written = sc.name, []
-    data = _per_method(store, name)
+    methods = methods or sorted(store.methods(name))
+    data = _per_method(table(store, name, methods))
     nominal_cost = {m: nom[0] for m in data if (nom := store.nominal(name, m)) is not None}
 
     fig, (ax, axn) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     for method, d in data.items():
-        (line,) = ax.plot(d["eps"], d["mean"], "o-", label=f"{method} mean")
-        ax.fill_between(d["eps"], d["q1"], d["q3"], color=line.get_color(), alpha=0.15)
-        ax.plot(d["eps"], d["median"], "--", color=line.get_color(), label=f"{method} median")
+        (line,) = ax.plot(d["eps"], d["median"], "o-", label=method)
+        hi = np.where(np.isfinite(d["median_hi"]), d["median_hi"], np.nan)  # an unbounded CI: no band
+        ax.fill_between(d["eps"], d["median_lo"], hi, color=line.get_color(), alpha=0.15)
         if method in nominal_cost:
-            axn.plot(d["eps"], d["mean"] / nominal_cost[method], "o-", label=method)
+            axn.plot(d["eps"], d["median"] / nominal_cost[method], "o-", label=method)
+    medians = np.concatenate([d["median"] for d in data.values()])
+    _log_if_wide(ax, medians)
+    _log_if_wide(axn, medians)
     for a in (ax, axn):
-        values = np.concatenate([d["mean"] for d in data.values()])
-        values = values[np.isfinite(values) & (values > 0)]
-        if values.size and values.max() / values.min() > 100:
-            a.set_yscale("log")
         a.set_xlabel("noise level ε")
-    ax.set_ylabel("incurred cost")
-    axn.set_ylabel("mean cost / nominal cost")
-    ax.legend(fontsize=7)
-    axn.legend(fontsize=7)
-    ax.set_title(f"{name}: cost against noise (band: inter-quartile range)")
+        a.legend(fontsize=7)
+    ax.set_ylabel("median incurred cost")
+    axn.set_ylabel("median cost / nominal cost")
+    ax.set_title(f"{name}: median cost (band: 95 % bootstrap interval)")
     written += _save(fig, out, f"{name}-cost")
 
     fig, (ax, axr) = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     for method, d in data.items():
-        ax.plot(d["eps"], d["coll"], "o-", label=method)
+        (line,) = ax.plot(d["eps"], d["coll"], "o-", label=method)
+        ax.fill_between(d["eps"], d["coll_lo"], d["coll_hi"], color=line.get_color(), alpha=0.15)
         axr.plot(d["eps"], d["replans"], "o-", label=method)
-    ax.set(xlabel="noise level ε", ylabel="collision rate", title=f"{name}: collisions")
+    ax.set(xlabel="noise level ε", ylabel="collision rate", title=f"{name}: collisions (band: Wilson 95 %)")
     axr.set(xlabel="noise level ε", ylabel="replans per episode", title=f"{name}: replanning")
     axr.set_yscale("symlog")
     ax.legend(fontsize=7)
@@ -150,15 +135,16 @@ def write_figures(store: Store, sc: Scenario, out: Path) -> list[Path]:
         )
         written.append(path)
 
-    prints = fingerprint(store, name) if "nmpc" in data else {}
+    prints = fingerprint(store, name, methods)
     if prints:
         fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-        for method, (e, g, slope) in prints.items():
-            ok = g > 0
-            ax.loglog(e[ok], g[ok], "o-", label=f"{method}: slope {slope:.2f}")
+        for method, fit in prints.items():
+            ok = np.isfinite(fit.gap) & (fit.gap > 0)
+            label = f"{method}: slope {fit.slope:.2f} [{fit.ci[0]:.2f}, {fit.ci[1]:.2f}]"
+            ax.loglog(fit.eps[ok], fit.gap[ok], "o-", label=label)
         ax.set(
             xlabel="noise level ε",
-            ylabel="|J − J_NMPC| (paired episodes)",
+            ylabel="|mean paired J − J_NMPC| (clean episodes)",
             title=f"{name}: distance from NMPC",
         )
         ax.legend(fontsize=8)

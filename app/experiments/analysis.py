@@ -1,0 +1,158 @@
+"""What a sweep's store says: the table of robust statistics and the theory's fingerprint.
+
+The table gives, per method and ε, the statistics of `statistics.summary` over every stored
+episode (the lost ones ranking worst) and, against the reference (NMPC), the ratio of medians on
+the paired episodes with its paired bootstrap interval.
+
+The fingerprint is the paper's claim made measurable: |J_method − J_NMPC| = O(ε³) for T-PFC and
+O(ε²) for T-LQR and iLQG. The statistic is the **mean paired difference over the clean
+episodes**: at each ε, the mean over episodes k of J_method,k − J_NMPC,k, where episode k is the
+same noise stream for every method and every ε, and k counts only if *every* method of the sweep
+kept it finite, collision-free and not diverged at that ε. Why this statistic:
+
+* the theory is an expansion of the expected cost about the nominal, so it speaks of a mean;
+* an episode that slid into a barrier or a steering limit (costs of 10¹⁷ and more) lies outside
+  the small-noise regime the expansion describes, and one such episode would set the mean alone:
+  leaving it out is what keeps the mean defined and finite;
+* the exclusion is paired — the same episodes for every method — so it never favours one
+  method's gap over another's, and how many episodes remain at each ε is reported with it.
+
+The slope is the least-squares slope of log |gap| against log ε over the grid's ε > 0; its
+interval is a percentile bootstrap that resamples the noise streams jointly for all ε and all
+methods (`statistics.gap_slopes`), so it carries the correlation across ε and is paired.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tpfc.app.experiments.statistics import Slope, gap_slopes, paired_ratio, summary
+from tpfc.app.experiments.store import Outcomes, Store
+
+REFERENCE = "nmpc"
+PAPER_SLOPE = {"tpfc": 3.0, "tpfc-active": 3.0, "tlqr": 2.0, "ilqg": 2.0}  # O(ε³) against O(ε²)
+
+
+def _paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray]:
+    """The costs of the episodes (seed, episode) both have, in one order."""
+    where = {k: i for i, k in enumerate(b.keys)}
+    ia = np.array([i for i, k in enumerate(a.keys) if k in where], dtype=int)
+    ib = np.array([where[a.keys[i]] for i in ia], dtype=int)
+    return a.cost[ia], b.cost[ib]
+
+
+def table(store: Store, scenario: str, methods: list[str], reference: str = REFERENCE) -> list[dict]:
+    """Per (method, ε) in stored order: the `mc` statistics, and the paired ratio of medians
+    against the reference when it is among `methods`."""
+    ref = store.outcomes(scenario, reference) if reference in methods else {}
+    rows = []
+    for method in methods:
+        for eps, o in sorted(store.outcomes(scenario, method).items()):
+            row: dict = {"method": method, "eps": eps}
+            row |= summary(o.cost, o.collided, o.reached, o.diverged, o.replans)
+            if method != reference and eps in ref:
+                mine, theirs = _paired(o, ref[eps])
+                if mine.size:
+                    ratio, ci = paired_ratio(mine, theirs)
+                    row |= {"median_ratio": ratio, "median_ratio_ci": list(ci), "paired_runs": int(mine.size)}
+            rows.append(row)
+    return rows
+
+
+def fingerprint(
+    store: Store, scenario: str, methods: list[str], reference: str = REFERENCE
+) -> dict[str, Slope]:
+    """Per method other than the reference, the slope of |mean paired J − J_ref| on the clean
+    episodes against ε (module docstring); {} when the reference is not among `methods`."""
+    if reference not in methods:
+        return {}
+    data = {m: store.outcomes(scenario, m) for m in methods}
+    grid = sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
+    if not grid:
+        return {}
+    streams = sorted({k for d in data.values() for e in grid for k in d[e].keys})
+    column = {k: j for j, k in enumerate(streams)}
+    shape = (len(grid), len(streams))
+    clean = np.ones(shape, dtype=bool)
+    costs = {}
+    for method, by_eps in data.items():
+        cost, kept = np.full(shape, np.nan), np.zeros(shape, dtype=bool)
+        for i, eps in enumerate(grid):
+            o = by_eps[eps]
+            cols = [column[k] for k in o.keys]
+            cost[i, cols] = o.cost
+            kept[i, cols] = np.isfinite(o.cost) & ~o.collided & ~o.diverged
+        costs[method], clean = cost, clean & kept
+    with np.errstate(invalid="ignore"):
+        diffs = {m: costs[m] - costs[reference] for m in methods if m != reference}
+    return gap_slopes(grid, diffs, clean)
+
+
+STATISTIC = (
+    "per method and ε: median cost with its 95 % percentile-bootstrap interval (a diverged episode "
+    "ranks worst), finite-only and 10 % trimmed means with the episodes they leave out, rates with "
+    "Wilson 95 % intervals, and the ratio of medians to NMPC's on the paired episodes with its paired "
+    "bootstrap interval; slopes: least-squares log-log slope of |mean paired J − J_NMPC| over the "
+    "episodes every method kept finite and collision-free, with a 95 % bootstrap interval over "
+    "episodes, resampled jointly across ε and methods"
+)
+
+
+def report(store: Store, scenario: str, methods: list[str], replan: bool = True) -> dict:
+    """The `sweep --json` payload: the table and the slopes under the methods' own names, with
+    `replan` saying which of the stored episodes they are (`sweep.stored_name`)."""
+    from tpfc.app.experiments.sweep import stored_name
+
+    names = {stored_name(m, replan): m for m in methods}
+    labels = list(names)
+    reference = stored_name(REFERENCE, replan)
+    rows = [r | {"method": names[r["method"]]} for r in table(store, scenario, labels, reference)]
+    slopes = {
+        names[label]: {
+            "slope": fit.slope,
+            "ci": list(fit.ci),
+            "eps": fit.eps,
+            "gap": fit.gap,
+            "clean_episodes": fit.clean.astype(int),
+        }
+        for label, fit in fingerprint(store, scenario, labels, reference).items()
+    }
+    claim = {m: PAPER_SLOPE.get(m) for m in slopes}
+    return {
+        "scenario": scenario,
+        "replan": replan,
+        "reference": REFERENCE,
+        "statistic": STATISTIC,
+        "table": rows,
+        "slopes": slopes,
+        "paper_claim_slope": claim,
+    }
+
+
+def _ci(value: float, interval: list[float], fmt: str = ".6g") -> str:
+    return f"{value:{fmt}} [{interval[0]:{fmt}}, {interval[1]:{fmt}}]"
+
+
+def print_report(rep: dict) -> None:
+    """The table and slopes of a `report`, one line per method and ε."""
+    print(
+        f"{'method':12s} {'eps':>6s} {'runs':>5s} {'median cost [95% CI]':>36s} "
+        f"{'/ nmpc median [95% CI]':>26s} {'trim. mean (excl.)':>20s} "
+        f"{'collision [95% CI]':>20s} {'goal [95% CI]':>20s} {'diverged':>8s} {'replans':>8s}"
+    )
+    for r in rep["table"]:
+        ratio = _ci(r["median_ratio"], r["median_ratio_ci"], ".4f") if "median_ratio" in r else ""
+        print(
+            f"{r['method']:12s} {r['eps']:6.3f} {r['runs']:5d} "
+            f"{_ci(r['cost_median'], r['cost_median_ci']):>36s} {ratio:>26s} "
+            f"{r['cost_trimmed_mean']:12.6g} ({r['cost_trimmed_excluded']:3d}) "
+            f"{_ci(r['collision_rate'], r['collision_rate_ci'], '.2f'):>20s} "
+            f"{_ci(r['goal_rate'], r['goal_rate_ci'], '.2f'):>20s} "
+            f"{r['diverged_rate']:8.3f} {r['replans_mean']:8.2f}"
+        )
+    for method, s in rep["slopes"].items():
+        clean = ", ".join(str(int(c)) for c in s["clean_episodes"])
+        print(
+            f"|mean paired J_{method} − J_nmpc| ~ ε^{_ci(s['slope'], s['ci'], '.2f')} "
+            f"(paper: {rep['paper_claim_slope'][method] or '—'}; clean episodes per ε: {clean})"
+        )

@@ -1,0 +1,227 @@
+"""Honest statistics of Monte Carlo episodes: robust centres with intervals, never a dropped episode.
+
+Barrier and steering penalties are exponential, so a handful of episodes can cost 10¹⁷–10³¹ and
+an episode whose state blew up has no cost at all. Means of such samples say nothing, so every
+table leads with the **median and its 95 % percentile-bootstrap interval**. A diverged episode
+(or one whose cost overflowed) is not dropped: it *ranks as the worst cost* (+∞), which moves
+the median and its upper bound as much as such an episode deserves (an upper bound of +∞ means
+too many were lost to bound it). Rates come with **Wilson score intervals**, which stay inside
+[0, 1] and are not degenerate at 0 of n. Means are offered as a finite-only mean and a 10 %
+trimmed mean, each saying how many episodes it leaves out. Methods run on common random numbers
+are compared **paired**: a ratio of medians whose bootstrap resamples the same episodes for both.
+
+Every bootstrap is seeded, so the same episodes always give the same intervals.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+CONFIDENCE = 0.95
+RESAMPLES = 2000
+SEED = 0
+TRIM = 0.1  # the trimmed mean drops this fraction of episodes at each end
+
+Interval = tuple[float, float]
+
+
+def ranked(costs: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Costs as floats with every non-finite one (diverged: NaN; overflowed: ∞) as +∞, the worst."""
+    c = np.asarray(costs, dtype=float)
+    return np.where(np.isfinite(c), c, np.inf)
+
+
+def _tails(confidence: float) -> tuple[float, float]:
+    alpha = 1.0 - confidence
+    return alpha / 2, 1.0 - alpha / 2
+
+
+def _percentiles(values: np.ndarray, confidence: float) -> Interval:
+    """Percentile interval of bootstrap replicates, by order statistics (no interpolation through ∞);
+    replicates that are undefined (NaN) are left out."""
+    values = values[~np.isnan(values)]
+    if values.size == 0:
+        return (float("nan"), float("nan"))
+    lo, hi = np.quantile(values, _tails(confidence), method="inverted_cdf")
+    return (float(lo), float(hi))
+
+
+def resample_indices(n: int, resamples: int = RESAMPLES, seed: int = SEED) -> np.ndarray:
+    """Bootstrap resamples of n episodes: indices (resamples, n), the same for the same seed."""
+    return np.random.default_rng(seed).integers(0, n, size=(resamples, n))
+
+
+def median_ci(
+    costs: Sequence[float] | np.ndarray,
+    confidence: float = CONFIDENCE,
+    resamples: int = RESAMPLES,
+    seed: int = SEED,
+) -> tuple[float, Interval]:
+    """Median cost and its percentile-bootstrap interval, non-finite costs ranking worst."""
+    c = ranked(costs)
+    if c.size == 0:
+        return float("nan"), (float("nan"), float("nan"))
+    boot = np.median(c[resample_indices(c.size, resamples, seed)], axis=1)
+    return float(np.median(c)), _percentiles(boot, confidence)
+
+
+def wilson(successes: int, n: int, confidence: float = CONFIDENCE) -> Interval:
+    """Wilson score interval of a binomial rate (without continuity correction); (0, 1) for n = 0."""
+    if n == 0:
+        return (0.0, 1.0)
+    z = float(stats.norm.ppf(_tails(confidence)[1]))
+    p = successes / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)  # exact at the ends, not rounded off them
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return (float(lo), float(hi))
+
+
+def rate(flags: Sequence[bool] | np.ndarray, confidence: float = CONFIDENCE) -> tuple[float, Interval]:
+    """Fraction of True and its Wilson interval."""
+    f = np.asarray(flags, dtype=bool)
+    return (float(f.mean()) if f.size else float("nan")), wilson(int(f.sum()), int(f.size), confidence)
+
+
+def finite_mean(costs: Sequence[float] | np.ndarray) -> tuple[float, float, int]:
+    """Mean and standard deviation over the finite costs, and how many episodes they leave out."""
+    c = np.asarray(costs, dtype=float)
+    finite = c[np.isfinite(c)]
+    if finite.size == 0:
+        return float("nan"), float("nan"), int(c.size)
+    with np.errstate(over="ignore"):  # 1e200-sized barrier costs square to ∞: the std is then ∞
+        return float(finite.mean()), float(finite.std()), int(c.size - finite.size)
+
+
+def trimmed_mean(costs: Sequence[float] | np.ndarray, proportion: float = TRIM) -> tuple[float, int]:
+    """Mean after dropping ⌊proportion·n⌋ episodes at each end (non-finite ranking worst), and the
+    number dropped; ∞ if a lost episode survives the trim."""
+    c = ranked(costs)
+    if c.size == 0:
+        return float("nan"), 0
+    cut = int(proportion * c.size)
+    kept = np.sort(c)[cut : c.size - cut]
+    return float(kept.mean()), 2 * cut
+
+
+def paired_ratio(
+    costs: Sequence[float] | np.ndarray,
+    reference: Sequence[float] | np.ndarray,
+    confidence: float = CONFIDENCE,
+    resamples: int = RESAMPLES,
+    seed: int = SEED,
+) -> tuple[float, Interval]:
+    """median(costs) / median(reference) over the same episodes (common noise), with a paired
+    bootstrap interval: each resample draws the same episodes for both."""
+    a, b = ranked(costs), ranked(reference)
+    if a.shape != b.shape or a.size == 0:
+        raise ValueError(f"paired costs need equal, non-empty shapes; got {a.shape} and {b.shape}")
+    idx = resample_indices(a.size, resamples, seed)
+    with np.errstate(invalid="ignore"):  # ∞/∞ is undefined: such replicates are left out
+        boot = np.median(a[idx], axis=1) / np.median(b[idx], axis=1)
+        value = float(np.median(a) / np.median(b))
+    return value, _percentiles(boot, confidence)
+
+
+def _ols_slopes(x: np.ndarray, Y: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Least-squares slopes of each row of Y (R, E) against x (E,) over its valid points; NaN for a
+    row with fewer than two distinct valid x."""
+    w = valid.astype(float)
+    Y = np.where(valid, Y, 0.0)
+    count = w.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        xm = (w * x).sum(axis=1) / count
+        ym = (w * Y).sum(axis=1) / count
+        dx = x[None, :] - xm[:, None]
+        sxx = (w * dx * dx).sum(axis=1)
+        slope = (w * dx * (Y - ym[:, None])).sum(axis=1) / sxx
+    return np.where((count >= 2) & (sxx > 1e-12), slope, np.nan)
+
+
+def loglog_slope(eps: Sequence[float] | np.ndarray, gaps: Sequence[float] | np.ndarray) -> float:
+    """Slope of log gap against log ε by least squares, over the points with ε > 0 and a gap > 0."""
+    e, g = np.asarray(eps, dtype=float), np.asarray(gaps, dtype=float)
+    ok = (e > 0) & np.isfinite(g) & (g > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x, y = np.log(np.where(ok, e, 1.0)), np.log(np.where(ok, g, 1.0))
+    return float(_ols_slopes(x, y[None], ok[None])[0])
+
+
+@dataclass(frozen=True)
+class Slope:
+    """A fitted log-log slope of a gap against ε, its bootstrap interval and the points it came from."""
+
+    slope: float
+    ci: Interval
+    eps: np.ndarray
+    gap: np.ndarray  # |mean paired difference| per ε, on the clean episodes
+    clean: np.ndarray  # episodes used per ε
+
+
+def bootstrap_weights(episodes: int, resamples: int = RESAMPLES, seed: int = SEED) -> np.ndarray:
+    """How often each episode is drawn in each resample: counts (resamples, episodes)."""
+    idx = resample_indices(episodes, resamples, seed)
+    weights = np.zeros((resamples, episodes))
+    np.add.at(weights, (np.arange(resamples)[:, None], idx), 1.0)
+    return weights
+
+
+def gap_slopes(
+    eps: Sequence[float] | np.ndarray,
+    differences: dict[str, np.ndarray],
+    clean: np.ndarray,
+    confidence: float = CONFIDENCE,
+    resamples: int = RESAMPLES,
+    seed: int = SEED,
+) -> dict[str, Slope]:
+    """Per method, the log-log slope of |mean over clean episodes of its paired difference| against ε.
+
+    `differences[method]` is (E, K): J_method − J_reference per noise level and episode, where
+    episode k is the same noise stream at every ε; `clean` (E, K) marks the episodes kept. The
+    bootstrap resamples the K episodes jointly for every ε and every method (the same draws for
+    all), so the intervals carry the correlation across ε and are paired across methods.
+    """
+    e = np.asarray(eps, dtype=float)
+    keep = np.asarray(clean, dtype=float)
+    weights = np.vstack([np.ones(keep.shape[1]), bootstrap_weights(keep.shape[1], resamples, seed)])
+    counts = weights @ keep.T  # (1 + R, E): episodes used per replicate and ε
+    out = {}
+    for method, d in differences.items():
+        d = np.where(keep > 0, d, 0.0)  # an unkept difference may be NaN or ∞: it never enters
+        with np.errstate(invalid="ignore", divide="ignore"):
+            gaps = np.abs((weights @ d.T) / counts)
+            ok = (counts > 0) & np.isfinite(gaps) & (gaps > 0) & (e > 0)
+            logs = np.log(np.where(ok, gaps, 1.0))
+        slopes = _ols_slopes(np.log(np.where(e > 0, e, 1.0)), logs, ok)
+        out[method] = Slope(float(slopes[0]), _percentiles(slopes[1:], confidence), e, gaps[0], counts[0])
+    return out
+
+
+def summary(
+    cost: np.ndarray, collided: np.ndarray, reached: np.ndarray, diverged: np.ndarray, replans: np.ndarray
+) -> dict[str, object]:
+    """The statistics of one batch of episodes under the keys of the `mc` JSON (DESIGN.md)."""
+    median, median_interval = median_ci(cost)
+    mean, std, mean_excluded = finite_mean(cost)
+    trimmed, trimmed_excluded = trimmed_mean(cost)
+    out: dict[str, object] = {
+        "runs": int(np.size(cost)),
+        "cost_median": median,
+        "cost_median_ci": list(median_interval),
+        "cost_mean": mean,
+        "cost_mean_excluded": mean_excluded,
+        "cost_trimmed_mean": trimmed,
+        "cost_trimmed_excluded": trimmed_excluded,
+        "cost_std": std,
+    }
+    for key, flags in (("collision", collided), ("goal", reached), ("diverged", diverged)):
+        value, interval = rate(flags)
+        out[f"{key}_rate"], out[f"{key}_rate_ci"] = value, list(interval)
+    out["replans_mean"] = float(np.mean(replans)) if np.size(replans) else float("nan")
+    return out
