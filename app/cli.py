@@ -7,9 +7,13 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tpfc.app.jsonio import write_json
 from tpfc.app.methods import METHODS
+
+if TYPE_CHECKING:
+    from tpfc.app.scenarios import Scenario
 
 # Commands import what they use when they run: `tpfc control` must print its port at once.
 
@@ -29,34 +33,52 @@ def cmd_scenarios(args: argparse.Namespace) -> None:
         print(f"{name:16s} {sc.spec.model.name:10s} N={sc.spec.problem.N:<4d} {sc.spec.description}")
 
 
+def _scenario(args: argparse.Namespace) -> Scenario:
+    """The command's scenario, planned by `--solver` where given."""
+    from tpfc.app.scenarios import load_scenario, with_solver
+
+    sc = load_scenario(args.scenario)
+    return sc if getattr(args, "solver", None) is None else with_solver(sc, args.solver)
+
+
 def cmd_plan(args: argparse.Namespace) -> None:
     from tpfc.app.api import plan as plan_nominal
+    from tpfc.app.guessing import missed_goal
     from tpfc.app.report.plots import plot_run
-    from tpfc.app.scenarios import load_scenario
 
-    nominal = plan_nominal(load_scenario(args.scenario))
+    nominal = plan_nominal(_scenario(args))
     sc, plan, gains, guess = nominal.scenario, nominal.plan, nominal.gains, nominal.guess
+    indefinite = nominal.indefinite_nodes
     print(
-        f"{sc.name}: {plan.status}, cost {plan.cost:.6g}, {plan.iterations} iterations, "
+        f"{sc.name}: {plan.status} ({nominal.solver}), cost {plan.cost:.6g}, {plan.iterations} iterations, "
         f"solve {plan.solve_time_s:.3f} s, gains {nominal.gain_time_s * 1e3:.1f} ms, "
-        f"guess {guess.time_s:.2f} s"
+        f"guess {guess.time_s:.3f} s ({guess.label}); S_t indefinite at "
+        + ", ".join(f"{len(nodes)} nodes ({variant})" for variant, nodes in indefinite.items())
     )
+    warning = missed_goal(sc.problem, plan.x, guess)
+    if warning is not None:
+        print(f"tpfc: warning: {warning}", file=sys.stderr)
     _write_json(
         args.json,
         {
             "scenario": sc.name,
             "status": plan.status,
+            "solver": nominal.solver,
             "cost": plan.cost,
             "solve_time_s": plan.solve_time_s,
+            "guess_time_s": guess.time_s,
+            "guess": {"label": guess.label, "solves": guess.solves},
             "iterations": plan.iterations,
             "gain_time_s": nominal.gain_time_s,
-            "guess_time_s": guess.time_s,
+            "reaches_goal": nominal.reaches_goal,
+            "goal_distance_m": float(sc.problem.goal_distance(plan.x[-1])),
             "state_names": list(sc.problem.model.state_names),
             "control_names": list(sc.problem.model.control_names),
             "x": plan.x,
             "u": plan.u,
             "K": gains.K,
             "G0": gains.G[0],
+            "indefinite_nodes": indefinite,
         },
     )
     if args.plot:
@@ -220,6 +242,13 @@ def _no_replan_option(s: argparse.ArgumentParser) -> None:
     )
 
 
+def _solver_option(s: argparse.ArgumentParser) -> None:
+    s.add_argument(
+        "--solver",
+        help="the NLP backend, e.g. ipopt (the reference) or fatrop (default: the scenario's [solver])",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tpfc", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -229,7 +258,8 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("plan", help="solve the nominal and its gains once")
     s.add_argument("scenario", help="bundled name (see `tpfc scenarios`) or a TOML path")
-    s.add_argument("--json", type=Path, help="write the plan (x, u, K, G0) here")
+    _solver_option(s)
+    s.add_argument("--json", type=Path, help="write the plan (x, u, K, G0, indefinite_nodes) here")
     s.add_argument("--plot", type=Path, help="write a PNG of the path and controls here")
     s.set_defaults(func=cmd_plan)
 
@@ -285,7 +315,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--origin", default="47.397742,8.545594,488", help="LAT,LON,ALT of the local origin")
     s.add_argument("--episodes", type=int, help="exit after this many episodes (default: serve forever)")
     s.add_argument("--out", type=Path, default=Path("out/sim"), help="vehicle[-NNN].tlog, episode-NNN.json")
-    s.add_argument("--tlog-unheard", action="store_true", help="also log what goes to a silent peer")
+    s.add_argument("--tlog-all", action="store_true", help="log idle telemetry and what goes to nobody too")
     s.set_defaults(func=cmd_sim)
 
     s = sub.add_parser("control", help="the policy as a MAVLink companion of a vehicle")
