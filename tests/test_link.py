@@ -226,22 +226,32 @@ def test_long_status_texts_travel_in_chunks_and_short_ones_whole() -> None:
     assert {c.id for c in chunks} == {7} and [c.chunk_seq for c in chunks] == list(range(len(chunks)))
 
 
-def test_the_tlog_keeps_what_is_sent_to_nobody_only_when_asked_and_never_truncates(tmp_path: Path) -> None:
+def test_the_tlog_keeps_what_nobody_hears_and_idle_telemetry_only_when_asked_and_never_truncates(
+    tmp_path: Path,
+) -> None:
     path = tmp_path / "v.tlog"
     path.write_bytes(b"")
-    for unheard in (False, True):
+    for everything in (False, True):
         tlog = Tlog(path)
-        tlog.unheard = unheard
+        tlog.everything = everything
         nobody = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         nobody.bind(("127.0.0.1", 0))  # a ground-station port nobody reads or answers from
         link = Link(Address("udpout", "127.0.0.1", nobody.getsockname()[1]), 1, 1, tlog=tlog)
         for _ in range(10):
-            link.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"idle telemetry")
+            link.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"to nobody")
         tlog.close()
         link.close()
         nobody.close()
+    server, client = pair()
+    server.tlog = tlog = Tlog(path)
+    heartbeat(client)
+    receive(server)  # heard: what goes to the client is kept, unless marked as idle telemetry
+    server.send(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, b"kept", 0, 0))
+    server.send(mavlink.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0), keep=False)
+    tlog.close()
     log = mavutil.mavlink_connection(str(path))
-    count = 0
-    while log.recv_match() is not None:
-        count += 1
-    assert count == 10  # the second session's ten, after the first session's none
+    kinds = []
+    while (m := log.recv_match()) is not None:
+        kinds.append(m.get_type())
+    # the first session's none, the second's ten, then the third's heartbeat in and text out
+    assert kinds == ["STATUSTEXT"] * 10 + ["HEARTBEAT", "STATUSTEXT"]

@@ -173,3 +173,17 @@ def test_a_refused_parameter_set_is_answered_each_time_but_told_once(tmp_path: P
     vehicle.router.route(gcs, bad)  # much later: a new attempt, told again
     assert len(gcs.texts()) == 2
     vehicle.plant.close()
+
+
+def test_what_qgroundcontrol_asks_at_connection_is_answered_at_once(tmp_path: Path) -> None:
+    vehicle, _, gcs, _ = car(tmp_path)
+    qgc = (255, 190)
+    asks = [148, 300, 435, 397, 395]  # version, protocol, standard modes, component metadata (new, old)
+    for mid in asks:
+        vehicle.router.route(gcs, command(REQUEST, mid, 1) if mid == 435 else command(REQUEST, mid))
+    vehicle.router.route(gcs, sent_by(mavlink.MAVLink_param_request_list_message(0, 0), qgc))
+    vehicle.router.route(gcs, sent_by(mavlink.MAVLink_mission_request_list_message(1, 1, 0), qgc))
+    unsupported = mavlink.MAV_RESULT_UNSUPPORTED
+    assert [a.result for a in gcs.of("COMMAND_ACK")] == [OK, OK, unsupported, unsupported, unsupported]
+    assert len(gcs.of("PARAM_VALUE")) == 10 and gcs.of("MISSION_COUNT")[0].count == 1
+    vehicle.plant.close()

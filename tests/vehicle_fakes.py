@@ -33,7 +33,7 @@ class FakeLink:
         self.dropped: Counter[str] = Counter()
         self.received = 0
 
-    def send(self, msg: mavlink.MAVLink_message) -> None:
+    def send(self, msg: mavlink.MAVLink_message, keep: bool = True) -> None:
         self.sent.append(msg)
 
     def write(self, buf: bytes) -> None:

@@ -19,6 +19,19 @@ def stop_control(nu: int) -> np.ndarray:
     return np.zeros(nu)
 
 
+def hold_control(
+    airborne: bool,
+    x: np.ndarray,
+    params: dict[str, float],
+    descend: bool,
+    bounds: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """One period of the vehicle flying itself, within the control bounds: stop, or hover
+    (descending if `descend`)."""
+    u = hover_land_control(x, params, descend) if airborne else stop_control(len(bounds[0]))
+    return np.clip(u, *bounds)
+
+
 def hover_land_control(x: np.ndarray, params: dict[str, float], descend: bool) -> np.ndarray:
     """(thrust, τx, τy, τz) holding level attitude and the vertical speed (0, or −DESCENT_MPS)."""
     m, g = params["mass"], params["g"]

@@ -90,8 +90,9 @@ class Tlog:
     """A telemetry log: per message an 8-byte big-endian µs timestamp, then the message's bytes.
 
     It holds every message received and every message sent to a peer heard in the last
-    PEER_SILENCE_S; what goes to nobody (a ground-station port nobody listens on, mostly idle
-    telemetry) is not kept unless `unheard` is set. It is opened for appending, never truncated.
+    PEER_SILENCE_S, except what the sender marks as not worth keeping (the vehicle's telemetry
+    streams while it is disarmed); what goes to nobody (a ground-station port nobody listens on)
+    is not kept either. With `everything` set it holds all. It opens for appending, never truncating.
 
     pymavlink's log reader loses its place on bytes that are not a message, so the datagrams a
     link drops go beside it, to `NAME.rejected.jsonl` (time, sender, reasons, hex bytes; at most
@@ -102,7 +103,7 @@ class Tlog:
         self.path = path
         self.file: BinaryIO = path.open("ab")  # never truncates: an earlier session's log stays
         self.rejected_path = path.with_suffix(".rejected.jsonl")
-        self.unheard = False  # also log what is sent to a peer not heard for PEER_SILENCE_S
+        self.everything = False  # also what goes to nobody, and idle telemetry
         self.rejected: TextIO | None = None
         self.rejected_bytes = 0
 
@@ -185,7 +186,7 @@ class Endpoint(Protocol):
     dropped: Counter[str]
     received: int
 
-    def send(self, msg: mavlink.MAVLink_message) -> None: ...
+    def send(self, msg: mavlink.MAVLink_message, keep: bool = True) -> None: ...
 
     def write(self, buf: bytes) -> None: ...
 
@@ -225,6 +226,7 @@ class Link:
             what = f"port {address.port} on {address.host}" if address.mode == "udpin" else "a local port"
             raise OSError(f"{address.where}: cannot bind {what}: {err.strerror}") from None
         self.peer_heard = -float("inf")
+        self.keeping = True  # the message being sent goes to the tlog (see `send`)
         self.sock.setblocking(False)
         self.mav = _Mavlink(self, system, component)  # encodes; `write` below sends
         if key is not None:
@@ -249,15 +251,20 @@ class Link:
         """Called by pymavlink's `*_send`; also forwards raw messages of another link."""
         if self.peer is None:
             return  # an udpin link answers only once somebody has spoken
-        if self.tlog is not None and (self.tlog.unheard or self.heard()):
-            self.tlog.write(buf)  # what nobody listens to is not kept (idle telemetry, mostly)
+        if self.tlog is not None and (self.tlog.everything or (self.keeping and self.heard())):
+            self.tlog.write(buf)
         try:
             self.sock.sendto(bytes(buf), self.peer)
         except OSError:  # nobody listening, a full buffer, no route: UDP is best effort
             self.send_errors += 1
 
-    def send(self, msg: mavlink.MAVLink_message) -> None:
-        self.mav.send(msg)
+    def send(self, msg: mavlink.MAVLink_message, keep: bool = True) -> None:
+        """Encode and send `msg`; `keep` False: not worth a place in the tlog (idle telemetry)."""
+        self.keeping = keep
+        try:
+            self.mav.send(msg)
+        finally:
+            self.keeping = True
 
     def receive(self, max_datagrams: int = 256) -> list[mavlink.MAVLink_message]:
         """The acceptable messages of up to `max_datagrams` waiting datagrams (non-blocking; the

@@ -45,7 +45,7 @@ def serve_vehicle(args: argparse.Namespace) -> None:
 
     # this session's own log, numbered after every earlier session's in the folder
     tlog = Tlog(claim(args.out, "vehicle", (".tlog", ".rejected.jsonl"), plain_first=True))
-    tlog.unheard = args.tlog_unheard
+    tlog.everything = args.tlog_all
     for link in (gcs, companion):
         if link is not None:
             link.tlog = tlog

@@ -100,6 +100,10 @@ class Arming:
     def armed(self) -> bool:
         return self.state is not ArmState.DISARMED
 
+    def armed_now(self) -> bool:
+        """`armed` as a callable, for the services that ask when a message arrives."""
+        return self.armed
+
     @property
     def in_failsafe(self) -> bool:
         return self.state in FAILSAFE_STATES

@@ -18,7 +18,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from tpfc.app.experiments.physics_plant import physics_specs
 from tpfc.app.kinds import vehicle_kind
 from tpfc.app.mavlink import autopilot, scenario_id
-from tpfc.app.mavlink.failsafe import LANDED_Z_M, hover_land_control, stop_control
+from tpfc.app.mavlink.failsafe import LANDED_Z_M, hold_control
 from tpfc.app.mavlink.frames import Origin, model_pose
 from tpfc.app.mavlink.link import VEHICLE_ID, Announcer, Endpoint, Link
 from tpfc.app.mavlink.mission import MissionServer
@@ -83,27 +83,18 @@ class Vehicle:
         self.x = self.x_prev = self.plant.reset([opts.seed, 0])
         self.applied = np.zeros(self.nu)
 
-        def armed() -> bool:
-            return self.arming.armed
-
-        self.arming = Arming(
-            clock,
-            dt=self.dt,
-            nu=self.nu,
-            airborne=self.kind.airborne,
-            lockstep=opts.lockstep,
-            speed=opts.speed,
-            timeout=lambda: self.params["FS_TIMEOUT"],
-        )
+        self.arming = Arming(clock, dt=self.dt, nu=self.nu, airborne=self.kind.airborne,
+                             lockstep=opts.lockstep, speed=opts.speed,
+                             timeout=lambda: self.params["FS_TIMEOUT"])  # fmt: skip
+        armed = self.arming.armed_now
         self.prearm = PrearmCheck(companion, clock)
         self.streams = TelemetryScheduler(self._snapshot, VEHICLE_STREAMS)
         self.commands = CommandHandler(self.kind, self, self.streams)
         self.mission = MissionServer(sc, self.origin, self.announce, self.prearm.reconfigured, armed, clock)
         named: dict[str, Endpoint] = {"gcs": gcs} if gcs is not None else {}
         named["companion"] = companion
-        self.recorder = EpisodeRecorder(
-            sc.name, opts.out, opts.lockstep, self.params, named, clock, opts.session
-        )
+        self.recorder = EpisodeRecorder(sc.name, opts.out, opts.lockstep, self.params, named, clock,
+                                        opts.session)  # fmt: skip
         services = (
             self.boot,
             ParamServer(self.params, armed, self.announce, self._broadcast, self.prearm.reconfigured, clock),
@@ -160,9 +151,9 @@ class Vehicle:
 
     # --- outgoing -------------------------------------------------------------------------
 
-    def _broadcast(self, msg: mavlink.MAVLink_message) -> None:
+    def _broadcast(self, msg: mavlink.MAVLink_message, keep: bool = True) -> None:
         for link in self.links:
-            link.send(msg)
+            link.send(msg, keep)
 
     def heartbeat(self) -> None:
         """HEARTBEAT, the scenario flown and the configuration revision the companion must plan
@@ -199,8 +190,9 @@ class Vehicle:
         )
 
     def _telemetry(self) -> None:
+        """The streams due now; disarmed, they are not kept in the tlog (the world stands still)."""
         for msg in self.streams.due(self.boot.now_us() * 1e-6):
-            self._broadcast(msg)
+            self._broadcast(msg, keep=self.arming.armed)
 
     def _send_state(self) -> None:
         """The model state for the companion: in lockstep the vehicle now waits for its control."""
@@ -290,12 +282,8 @@ class Vehicle:
 
     def _hold(self, do: Do) -> np.ndarray:
         """What the vehicle does on its own for a period: stop, or hover (LAND: descending)."""
-        if self.kind.airborne:
-            model = self.recorder.episode.scenario.problem.model
-            u = hover_land_control(self.x, model.params, descend=do is Do.LAND)
-        else:
-            u = stop_control(self.nu)
-        return np.clip(u, *self.params.bounds())
+        model = self.recorder.episode.scenario.problem.model
+        return hold_control(self.kind.airborne, self.x, model.params, do is Do.LAND, self.params.bounds())
 
     def _failsafe_progress(self) -> None:
         """After a failsafe period: once stopped or landed, say so and disarm."""
