@@ -29,7 +29,7 @@ from tpfc.app.kinds import vehicle_kind
 from tpfc.app.mavlink import scenario_id
 from tpfc.app.mavlink.link import Link
 from tpfc.app.mavlink.sessions import claim
-from tpfc.app.mavlink.shutdown import signal_name
+from tpfc.app.mavlink.shutdown import held, signal_name
 from tpfc.app.mavlink.telemetry import STATE_ARRAY
 from tpfc.app.mavlink.vehicle_client import LinkTimeoutError, VehicleClient
 from tpfc.app.methods import make_policy
@@ -206,25 +206,25 @@ class Companion:
         return replans
 
     def _write(self, sc: Scenario, policy: Policy, end: str) -> None:
-        """The episode's record, numbered on from the records already in the folder."""
+        """The episode's record, numbered on from the records already in the folder (a signal
+        that arrives meanwhile waits until it is written)."""
         if self.opts.out is None:
             return
         stats = policy.stats()
-        write_json(
-            claim(self.opts.out, "companion"),
-            {
-                "scenario": sc.name,
-                "end": end,
-                "method": self.opts.method,
-                "goal": sc.problem.cost.goal,
-                "nominal_cost": policy.nominal.cost,
-                "nominal_x": policy.nominal.x,
-                "nominal_u": policy.nominal.u,
-                "steps": self.steps,
-                "online_s": self.online,
-                "wall_time_s": time.monotonic() - self.start,
-                "replans": int(stats.replans[0]),
-                "replan_failures": int(stats.replan_failures[0]),
-                "dropped": dict(self.vehicle.link.dropped),
-            },
-        )
+        record = {
+            "scenario": sc.name,
+            "end": end,
+            "method": self.opts.method,
+            "goal": sc.problem.cost.goal,
+            "nominal_cost": policy.nominal.cost,
+            "nominal_x": policy.nominal.x,
+            "nominal_u": policy.nominal.u,
+            "steps": self.steps,
+            "online_s": self.online,
+            "wall_time_s": time.monotonic() - self.start,
+            "replans": int(stats.replans[0]),
+            "replan_failures": int(stats.replan_failures[0]),
+            "dropped": dict(self.vehicle.link.dropped),
+        }
+        with held():
+            write_json(claim(self.opts.out, "companion"), record)

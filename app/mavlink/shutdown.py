@@ -3,7 +3,8 @@
 systemd and docker stop a service with SIGTERM, a terminal with SIGINT; both become `Interrupted`
 (a KeyboardInterrupt, so every `except KeyboardInterrupt` that records the episode in progress
 sees both), and the exit status is 128 + the signal's number (130, 143) as a shell reports it.
-A second signal while the first is being handled is ignored, so the records get written.
+A second signal while the first is being handled is ignored, and a signal that arrives while a
+record is being written (`held`) waits until it is written, so no record is left half done.
 """
 
 from __future__ import annotations
@@ -40,6 +41,16 @@ def signal_name(err: KeyboardInterrupt) -> str:
 def exit_status(err: KeyboardInterrupt) -> int:
     """130 for a plain Ctrl-C, 128 + the signal for `Interrupted`."""
     return err.status if isinstance(err, Interrupted) else 128 + signal.SIGINT
+
+
+@contextlib.contextmanager
+def held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait (blocked, not lost) until the block is done."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 @contextlib.contextmanager

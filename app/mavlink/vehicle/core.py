@@ -23,7 +23,7 @@ from tpfc.app.mavlink.frames import Origin, model_pose
 from tpfc.app.mavlink.link import VEHICLE_ID, Announcer, Endpoint, Link
 from tpfc.app.mavlink.mission import MissionServer
 from tpfc.app.mavlink.params import Params
-from tpfc.app.mavlink.shutdown import signal_name
+from tpfc.app.mavlink.shutdown import held, signal_name
 from tpfc.app.mavlink.telemetry import Snapshot, state_array
 from tpfc.app.mavlink.vehicle.arming import Arming, Cause, Clock, Do
 from tpfc.app.mavlink.vehicle.boot_clock import BootClock
@@ -77,8 +77,7 @@ class Vehicle:
         self.boot = BootClock(clock)  # every time field: simulation time armed, monotonic between
         self.scenario = (scenario_id.shape(sc), scenario_id.digest(sc))
         self.uid = autopilot.uid(self.kind.name)
-        start = sc.problem.x0
-        self.home = model_pose(self.kind.name, start, start, self.dt).standing()
+        self.home = model_pose(self.kind.name, sc.problem.x0, sc.problem.x0, self.dt).standing()
         self.plant = self._build_plant(sc)
         self.x = self.x_prev = self.plant.reset([opts.seed, 0])
         self.applied = np.zeros(self.nu)
@@ -91,8 +90,7 @@ class Vehicle:
         self.streams = TelemetryScheduler(self._snapshot, VEHICLE_STREAMS)
         self.commands = CommandHandler(self.kind, self, self.streams)
         self.mission = MissionServer(sc, self.origin, self.announce, self.prearm.reconfigured, armed, clock)
-        named: dict[str, Endpoint] = {"gcs": gcs} if gcs is not None else {}
-        named["companion"] = companion
+        named: dict[str, Endpoint] = {**({"gcs": gcs} if gcs is not None else {}), "companion": companion}
         self.recorder = EpisodeRecorder(sc.name, opts.out, opts.lockstep, self.params, named, clock,
                                         opts.session)  # fmt: skip
         services = (
@@ -297,15 +295,16 @@ class Vehicle:
     def shut_down(self, signal_name: str) -> None:
         """The one way out for a signal: the episode in progress recorded as interrupted, the
         vehicle disarmed, and both links told."""
-        if self.arming.armed:
+        if self.recorder.current is not None:
             self.announce(f"{signal_name}: episode interrupted, disarmed", mavlink.MAV_SEVERITY_CRITICAL)
             self._end_episode("interrupted")
         else:
             self.announce(f"{signal_name}: shutting down", mavlink.MAV_SEVERITY_NOTICE)
 
     def _end_episode(self, why: str) -> None:
-        self.arming.disarm()
-        self.boot.disarm()
-        self.streams.restart()  # disarmed telemetry runs on the monotonic clock again
-        self.heartbeat()
-        self.recorder.finish(why)
+        with held():  # a signal now waits until the record is written
+            self.arming.disarm()
+            self.boot.disarm()
+            self.streams.restart()  # disarmed telemetry runs on the monotonic clock again
+            self.heartbeat()
+            self.recorder.finish(why)
