@@ -2,13 +2,19 @@
 
 Run: python benchmarks/realtime_factor.py [--repeats 3]
 Each vehicle replays its scenario's nominal controls for the whole horizon (N control periods
-at 240 Hz substeps, contact checks included); the best of the repeats is reported.
+at the world's substep rate, contact checks included); the best of the repeats is reported, in
+wall time and in this process's CPU time (steadier than wall time on a shared machine), with the
+mean number of contact points the vehicle holds at the end of a period (each point is a few rows
+in Bullet's solver, which is most of a ground vehicle's step).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+
+import numpy as np
+import pybullet as p
 
 from tpfc.app.experiments.physics_plant import physics_specs
 from tpfc.app.guessing import scenario_guess
@@ -21,20 +27,36 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    print(f"{'scenario':10s} {'sim s':>7s} {'wall s':>7s} {'real-time factor':>17s}")
+    header = f"{'scenario':10s} {'sim s':>7s} {'wall s':>7s} {'real-time factor':>17s}"
+    print(f"{header} {'CPU':>6s} {'contacts':>9s}")
     for name in ("car", "trailers", "quadrotor"):
         sc = load_scenario(name)
         policy = make_policy(sc, "tpfc", scenario_guess(sc))
         policy.plan(sc.problem.x0)
         plant = PhysicsPlant(*physics_specs(sc))
-        best = float("inf")
+        wall = cpu = float("inf")
         for _ in range(args.repeats):
             plant.reset(0)
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             for u in policy.nominal.u:
                 plant.step(u)
-            best = min(best, time.perf_counter() - start)
-        print(f"{name:10s} {plant.sim_time:7.1f} {best:7.3f} {plant.sim_time / best:16.0f}x")
+            wall, cpu = min(wall, time.perf_counter() - start), min(cpu, time.process_time() - start_cpu)
+        contacts = mean_contacts(plant, policy.nominal.u)
+        print(
+            f"{name:10s} {plant.sim_time:7.1f} {wall:7.3f} {plant.sim_time / wall:16.0f}x "
+            f"{plant.sim_time / cpu:5.0f}x {contacts:9.1f}"
+        )
+
+
+def mean_contacts(plant: PhysicsPlant, controls: np.ndarray) -> float:
+    """Contact points of the vehicle after each control period of one more (untimed) replay."""
+    plant.reset(0)
+    assert plant.vehicle is not None
+    counts = []
+    for u in controls:
+        plant.step(u)
+        counts.append(len(p.getContactPoints(plant.vehicle.body, physicsClientId=plant.client)))
+    return float(np.mean(counts))
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ class PhysicsVehicle(Protocol):
     """One vehicle in one PyBullet world: actuation from model controls, state in model coordinates."""
 
     body: int  # PyBullet body id (for contacts, friction and cameras)
-    update_every: int  # substeps per `apply`: how long an actuator command persists in PyBullet
+    update_hz: float  # how often `apply` refreshes the actuators (at most every substep)
 
     def apply(self, u: np.ndarray, dt: float) -> None:
         """Set the actuators for the next `dt` seconds of the model control u."""

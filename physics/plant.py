@@ -18,6 +18,8 @@ import pybullet_data
 from tpfc.physics.kinds import PhysicsVehicle, make_vehicle
 from tpfc.physics.spec import VehicleSpec, WorldSpec
 
+GROUND_URDF = Path(pybullet_data.getDataPath()) / "plane_implicit.urdf"
+
 
 class PhysicsPlant:
     """PyBullet simulation of one vehicle among static mesh obstacles."""
@@ -48,8 +50,13 @@ class PhysicsPlant:
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setTimeStep(1.0 / self.world.substep_hz, physicsClientId=c)
-        p.setPhysicsEngineParameter(numSolverIterations=self.world.solver_iterations, physicsClientId=c)
-        plane = p.loadURDF(str(Path(pybullet_data.getDataPath()) / "plane.urdf"), physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            numSolverIterations=self.world.solver_iterations,
+            contactBreakingThreshold=self.world.contact_threshold,
+            physicsClientId=c,
+        )
+        # an infinite static plane, cheaper to collide with than plane.urdf's 200 m × 200 m × 10 m box
+        plane = p.loadURDF(str(GROUND_URDF), useFixedBase=True, physicsClientId=c)
         p.changeDynamics(plane, -1, lateralFriction=self.world.friction, physicsClientId=c)
         self.obstacles = []
         for mesh in self.world.obstacle_meshes:
@@ -86,7 +93,7 @@ class PhysicsPlant:
             u + self.eps * spec.noise_scale * self.rng.standard_normal(u.shape), spec.u_lower, spec.u_upper
         )
         dt = 1.0 / self.world.substep_hz
-        every = vehicle.update_every
+        every = max(1, round(self.world.substep_hz / vehicle.update_hz))
         for i in range(self.substeps):
             if i % every == 0:
                 vehicle.apply(noisy, dt * min(every, self.substeps - i))

@@ -11,8 +11,14 @@ from pathlib import Path
 import numpy as np
 
 DEFAULT_FRICTION = 0.9  # the paper's contact friction μ
-DEFAULT_SUBSTEP_HZ = 240.0
+# 120 Hz (PyBullet's default is 240): rolling at ≤ 0.7 m/s moves a wheel 6 mm a substep; the
+# vehicles track their nominals as closely as at 240 Hz, at twice the speed
+DEFAULT_SUBSTEP_HZ = 120.0
 DEFAULT_SOLVER_ITERATIONS = 20  # Bullet's default is 50; 20 tracks as well here and runs faster
+# Bullet keeps a contact point until the bodies part by more than this (its default is 2 cm). A
+# rolling wheel leaves a trail of stale points behind it, each a row in the solver, until they
+# are this far off the ground: at 2 mm a wheel holds one or two points instead of four.
+DEFAULT_CONTACT_THRESHOLD = 0.002  # m
 
 
 @dataclass(frozen=True)
@@ -35,9 +41,13 @@ class VehicleSpec:
 
 @dataclass(frozen=True)
 class WorldSpec:
-    """Ground friction, static obstacle meshes (the planner's very files), and the physics rate."""
+    """Ground friction, static obstacle meshes (the planner's very files), and the physics rate.
+
+    `contact_threshold` is also how close a body must come to an obstacle to count as touching it.
+    """
 
     obstacle_meshes: tuple[Path, ...] = ()
     friction: float = DEFAULT_FRICTION
     substep_hz: float = DEFAULT_SUBSTEP_HZ
     solver_iterations: int = DEFAULT_SOLVER_ITERATIONS
+    contact_threshold: float = DEFAULT_CONTACT_THRESHOLD

@@ -9,6 +9,8 @@ first-order lag, and thrust k_f ω² and drag torque k_m ω² act on the body at
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pybullet as p
 
@@ -19,6 +21,9 @@ TRACK = 0.24
 STEER_LIMIT = 0.8  # rad, mechanical stop; the scenarios keep φ within a soft 0.7
 DRIVE_TORQUE = 2.0  # N m per rear wheel
 STEER_FORCE = 20.0
+# PyBullet's position servo closes this fraction of the error each 1/240 s step (its default
+# gain at its default rate); the gain is scaled to the world's step to keep that time constant
+SERVO_GAIN_240HZ = 0.1
 ROTOR_MAX = 1200.0  # rad/s
 
 
@@ -58,7 +63,7 @@ def bicycle_angle(left: float, right: float) -> float:
 class GroundVehicle:
     """Car (4 states) or car with two trailers (6 states) on rear drive and front steering."""
 
-    update_every = 4  # substeps per servo update: motor targets persist, 60 Hz like an RC servo loop
+    update_hz = 60.0  # servo and motor targets persist between updates, as in an RC servo loop
 
     def __init__(self, client: int, spec: VehicleSpec) -> None:
         self.client, self.spec = client, spec
@@ -80,6 +85,8 @@ class GroundVehicle:
             if name in self.joint:  # start the trailers at their initial hitch angles
                 rel = x0[k] - (x0[2] if k == 4 else x0[4])
                 p.resetJointState(self.body, self.joint[name], rel, physicsClientId=client)
+        step = p.getPhysicsEngineParameters(physicsClientId=client)["fixedTimeStep"]
+        self.servo_gain = 1.0 - (1.0 - SERVO_GAIN_240HZ) ** (240.0 * step)
         self.steer = float(x0[3])
         self._set_steering(self.steer, reset=True)
         self._angles = x0[[2] + list(range(4, len(x0)))].astype(float).copy()
@@ -96,6 +103,7 @@ class GroundVehicle:
                 j,
                 p.POSITION_CONTROL,
                 targetPosition=angle,
+                positionGain=self.servo_gain,
                 force=STEER_FORCE,
                 physicsClientId=self.client,
             )
@@ -141,7 +149,7 @@ class GroundVehicle:
 class Quadrotor:
     """Body with four rotors ('+' layout: 0 front, 1 left, 2 back, 3 right; 0 and 2 spin CCW)."""
 
-    update_every = 1  # external forces last one substep in PyBullet: reapply every substep
+    update_hz = math.inf  # external forces last one substep in PyBullet: reapply every substep
 
     def __init__(self, client: int, spec: VehicleSpec) -> None:
         self.client, self.spec = client, spec

@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import replace
 
 import numpy as np
+import pybullet
 import pytest
 
 from tests.conftest import planned, scenario
@@ -141,3 +142,42 @@ def test_non_finite_controls_are_refused() -> None:
     plant.reset(0)
     with pytest.raises(ValueError, match="non-finite"):
         plant.step(np.array([np.nan, 0, 0, 0]))
+
+
+def axle_loads(plant: PhysicsPlant) -> dict[str, float]:
+    """Normal force (N) the ground exerts on each axle's wheels, by the wheels' link names."""
+    c, body = plant.client, plant.vehicle.body
+    link_names = {
+        j: pybullet.getJointInfo(body, j, physicsClientId=c)[12].decode()
+        for j in range(pybullet.getNumJoints(body, physicsClientId=c))
+    }
+    loads: dict[str, float] = {}
+    for contact in pybullet.getContactPoints(body, physicsClientId=c):
+        axle = link_names[contact[3]].replace("_left", "").replace("_right", "")
+        loads[axle] = loads.get(axle, 0.0) + contact[9]
+    return loads
+
+
+def test_each_trailer_rests_on_its_hitch_and_its_own_axle() -> None:
+    """Hitches free in pitch make the wheel loads statically determinate: at rest each axle carries its
+    share of the weight (with hitches rigid in pitch the driven rear axle carried 0.3 of 63 N)."""
+    vehicle, _ = physics_specs(scenario("trailers"))
+    plant = PhysicsPlant(replace(vehicle, x0=np.zeros(6)), WorldSpec())
+    plant.reset(0)
+    for _ in range(10):
+        plant.step(np.zeros(2))
+    root = ET.parse(vehicle.urdf).getroot()
+    m = {link.get("name"): float(link.find("inertial/mass").get("value")) for link in root.iter("link")}
+    wheels, g = 2 * m["rear_left_wheel"], 9.81
+    # the chassis's mass centre is midway between its axles, each trailer's midway between hitch and axle,
+    # and trailer 2 hitches above trailer 1's axle
+    expected = {
+        "rear_wheel": m["chassis"] / 2 + wheels + m["trailer1"] / 2 + m["hitch1_yoke"],
+        "front_wheel": m["chassis"] / 2 + wheels + m["front_left_knuckle"] + m["front_right_knuckle"],
+        "trailer1_wheel": m["trailer1"] / 2 + wheels + m["trailer2"] / 2 + m["hitch2_yoke"],
+        "trailer2_wheel": m["trailer2"] / 2 + wheels,
+    }
+    loads = axle_loads(plant)
+    assert loads.keys() == expected.keys()
+    for axle, mass in expected.items():
+        assert loads[axle] == pytest.approx(mass * g, rel=0.02), axle

@@ -4,7 +4,7 @@ Dimensions come from the planning models' parameters, so the planner and the phy
 the car's base frame is its rear-axle centre (the kinematic model's (x, y)), the front axle is
 L ahead, each trailer hitches at the axle centre of the body it follows and has its own axle d
 behind the hitch; the quadrotor's rotors sit at `arm` on the body axes ('+' configuration).
-`tests/test_urdf.py` reads the files back and checks them against the bundled scenarios.
+`tests/test_physics.py` reads the files back and checks them against the bundled scenarios.
 """
 
 from __future__ import annotations
@@ -97,11 +97,22 @@ def car_body(L: float, mass: float = 3.5) -> str:
 
 
 def trailer(index: int, parent: str, hitch: tuple[float, float, float], d: float, mass: float = 1.0) -> str:
-    """A trailer hitched at `hitch` (in the parent's frame), its axle d behind the hitch."""
-    name = f"trailer{index}"
+    """A trailer hitched at `hitch` (in the parent's frame), its axle d behind the hitch.
+
+    The hitch turns in yaw (`hitch{index}`, the model's hitch angle) and pitch (through a light
+    yoke), as a tow ball does: each trailer then rests on its hitch and its own axle, so the
+    wheel loads are determinate. With a hitch rigid in pitch the whole train is one rigid body
+    on eight wheels, and the solver may leave the driven rear wheels with no load (no traction).
+    """
+    name, yoke = f"trailer{index}", f"hitch{index}_yoke"
     parts = [
         link_box(name, mass, (d, 0.16, 0.04), (-d / 2, 0, 0.02), "0.8 0.5 0.2 1"),
-        joint(f"hitch{index}", "continuous", parent, name, hitch, "0 0 1"),
+        f"""  <link name="{yoke}">
+    <inertial><mass value="0.01"/><inertia ixx="1e-06" iyy="1e-06" izz="1e-06" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+""",
+        joint(f"hitch{index}", "continuous", parent, yoke, hitch, "0 0 1"),
+        joint(f"hitch{index}_pitch", "continuous", yoke, name, (0, 0, 0)),
     ]
     for side, y in (("left", TRACK / 2), ("right", -TRACK / 2)):
         parts.append(wheel_link(f"{name}_{side}_wheel"))

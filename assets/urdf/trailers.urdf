@@ -58,8 +58,14 @@
     <visual><origin xyz="-0.5 0 0.02"/><geometry><box size="1 0.16 0.04"/></geometry><material name="trailer1_m"><color rgba="0.8 0.5 0.2 1"/></material></visual>
     <collision><origin xyz="-0.5 0 0.02"/><geometry><box size="1 0.16 0.04"/></geometry></collision>
   </link>
+  <link name="hitch1_yoke">
+    <inertial><mass value="0.01"/><inertia ixx="1e-06" iyy="1e-06" izz="1e-06" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
   <joint name="hitch1" type="continuous">
-    <parent link="chassis"/><child link="trailer1"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>
+    <parent link="chassis"/><child link="hitch1_yoke"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>
+  </joint>
+  <joint name="hitch1_pitch" type="continuous">
+    <parent link="hitch1_yoke"/><child link="trailer1"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>
   </joint>
   <link name="trailer1_left_wheel">
     <inertial><mass value="0.1"/><inertia ixx="7.58333e-05" iyy="0.000125" izz="7.58333e-05" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -82,8 +88,14 @@
     <visual><origin xyz="-0.5 0 0.02"/><geometry><box size="1 0.16 0.04"/></geometry><material name="trailer2_m"><color rgba="0.8 0.5 0.2 1"/></material></visual>
     <collision><origin xyz="-0.5 0 0.02"/><geometry><box size="1 0.16 0.04"/></geometry></collision>
   </link>
+  <link name="hitch2_yoke">
+    <inertial><mass value="0.01"/><inertia ixx="1e-06" iyy="1e-06" izz="1e-06" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
   <joint name="hitch2" type="continuous">
-    <parent link="trailer1"/><child link="trailer2"/><origin xyz="-1 0 0"/><axis xyz="0 0 1"/>
+    <parent link="trailer1"/><child link="hitch2_yoke"/><origin xyz="-1 0 0"/><axis xyz="0 0 1"/>
+  </joint>
+  <joint name="hitch2_pitch" type="continuous">
+    <parent link="hitch2_yoke"/><child link="trailer2"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>
   </joint>
   <link name="trailer2_left_wheel">
     <inertial><mass value="0.1"/><inertia ixx="7.58333e-05" iyy="0.000125" izz="7.58333e-05" ixy="0" ixz="0" iyz="0"/></inertial>
