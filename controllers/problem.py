@@ -1,15 +1,24 @@
-"""The deterministic optimal control problem: model, cost, horizon, start and control bounds."""
+"""The deterministic optimal control problem: model, cost, horizon, start and control bounds.
+
+The planner and the gains use the CasADi functions (`F`, `stage`, `terminal`); the batched
+numeric methods (`step`, the costs, the points and collisions that the Monte Carlo runner calls on
+every step and episode) evaluate the same functions through numpy (`controllers.batched`).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
 import numpy as np
 
+from tpfc.controllers.batched import batched
 from tpfc.controllers.costs import Cost
 from tpfc.controllers.models import Model
+
+Batched = Callable[..., Sequence[np.ndarray]]
 
 
 @dataclass(frozen=True)
@@ -36,19 +45,28 @@ class Problem:
     def terminal(self) -> ca.Function:
         return self.cost.terminal(self.model)
 
+    @cached_property
+    def _batched(self) -> tuple[Batched, Batched, Batched]:
+        """F, the stage and the terminal cost, translated once for batches."""
+        return batched(self.F), batched(self.stage), batched(self.terminal)
+
+    @cached_property
+    def _points(self) -> dict[str, Batched]:
+        return {k: batched(f) for k, f in self.model.points.items()}
+
     def clip(self, u: np.ndarray) -> np.ndarray:
         return np.clip(u, self.u_lower, self.u_upper)
 
     def step(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Noise-free discrete dynamics for a batch: X (M, n), U (M, m) -> (M, n)."""
-        return np.asarray(self.F(X.T, U.T)).T
+        return self._batched[0](X, U)[0]
 
     def stage_costs(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Stage cost for a batch of states and controls: (M, n), (M, m) -> (M,)."""
-        return np.asarray(self.stage(X.T, U.T)).ravel()
+        return self._batched[1](X, U)[0][:, 0]
 
     def terminal_costs(self, X: np.ndarray) -> np.ndarray:
-        return np.asarray(self.terminal(X.T)).ravel()
+        return self._batched[2](X)[0][:, 0]
 
     def trajectory_cost(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Total cost of trajectories X (M, T+1, n) under controls U (M, T, m) -> (M,)."""
@@ -59,7 +77,7 @@ class Problem:
     def point_positions(self, X: np.ndarray) -> dict[str, np.ndarray]:
         """Each barrier point's position for states of shape (..., n) -> (..., d)."""
         flat = X.reshape(-1, X.shape[-1])
-        return {k: np.asarray(f(flat.T)).T.reshape(*X.shape[:-1], -1) for k, f in self.model.points.items()}
+        return {k: f(flat)[0].reshape(*X.shape[:-1], -1) for k, f in self._points.items()}
 
     def collisions(self, X: np.ndarray) -> np.ndarray:
         """True where a guarded point lies inside an obstacle; X (..., n) -> (...)."""
