@@ -1,6 +1,6 @@
 """The vehicle as a ground station's autopilot, message by message on a fake clock: what MAVSDK's
 health checks, home, landed state and version read; one clock for every time field; the state of
-a standing vehicle; modes MAVSDK can name; COMMAND_INT; TIMESYNC; refusals told once."""
+a standing vehicle; modes MAVSDK can name; COMMAND_INT; TIMESYNC and PING; refusals told once."""
 
 from __future__ import annotations
 
@@ -119,6 +119,9 @@ def test_time_fields_never_go_back_across_idle_time_and_episodes(tmp_path: Path)
     vehicle.router.route(gcs, sent_by(mavlink.MAVLink_timesync_message(0, 123456789)))
     sync = gcs.of("TIMESYNC")[-1]
     assert sync.ts1 == 123456789 and sync.tc1 // 1_000_000 >= times[-1]
+    vehicle.router.route(gcs, sent_by(mavlink.MAVLink_ping_message(42, 7, 0, 0)))
+    pong = gcs.of("PING")[-1]
+    assert (pong.time_usec, pong.seq, pong.target_system, pong.target_component) == (42, 7, 255, 190)
     vehicle.plant.close()
 
 

@@ -1,4 +1,4 @@
-"""The vehicle's one clock for every time field it sends, and TIMESYNC answered on it.
+"""The vehicle's one clock for every time field it sends; TIMESYNC and PING answered on it.
 
 Armed, time is simulation time (so a lockstep episode sends the same stamps however fast it
 runs); disarmed, it runs on with the monotonic clock from where the episode left it. It never
@@ -41,9 +41,15 @@ class BootClock:
         self.base_us, self.base_s, self.sim_us = self.now_us(), self.clock(), None
 
     def handlers(self) -> dict[str, Handler]:
-        return {"TIMESYNC": self._on_timesync}
+        return {"TIMESYNC": self._on_timesync, "PING": self._on_ping}
 
     def _on_timesync(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
         """A request (tc1 = 0) is answered as PX4 does: our time in ns, their stamp echoed."""
         if msg.tc1 == 0:
             link.send(mavlink.MAVLink_timesync_message(self.now_us() * 1000, msg.ts1))
+
+    def _on_ping(self, link: Endpoint, msg: mavlink.MAVLink_message) -> None:
+        """A ping to everybody (MAVSDK's, every 5 s) is echoed to its sender, for its latency."""
+        if (msg.target_system, msg.target_component) == (0, 0):
+            sender = msg.get_srcSystem(), msg.get_srcComponent()
+            link.send(mavlink.MAVLink_ping_message(msg.time_usec, msg.seq, *sender))
