@@ -128,7 +128,7 @@ def write_figures(store: Store, sc: Scenario, out: Path, methods: list[str] | No
             sc.summary_meshes(),
             nom[1],
             nom[2],
-            out / f"{name}-paths-{method}.png",
+            out / f"{name}-paths-{method.replace(':', '-')}.png",
             xs,
             us,
             f"{name}: {method} at ε = {top}",
