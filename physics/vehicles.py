@@ -91,10 +91,11 @@ class GroundVehicle:
         self._set_steering(self.steer, reset=True)
         self._angles = x0[[2] + list(range(4, len(x0)))].astype(float).copy()
 
+    # scalar math (not numpy's) in the per-update code: it runs at 60 Hz in every episode
     def _set_steering(self, phi: float, reset: bool = False) -> None:
-        t = np.tan(phi)
+        t = math.tan(phi)
         for side, sign in (("left", 1.0), ("right", -1.0)):
-            angle = np.arctan2(self.L * t, self.L - sign * TRACK / 2 * t)
+            angle = math.atan2(self.L * t, self.L - sign * TRACK / 2 * t)
             j = self.joint[f"front_{side}_steer"]
             if reset:
                 p.resetJointState(self.body, j, angle, physicsClientId=self.client)
@@ -111,9 +112,9 @@ class GroundVehicle:
     def apply(self, u: np.ndarray, dt: float) -> None:
         """Set the motors for the next `dt` seconds of the (speed, steering rate) command."""
         v, rate = float(u[0]), float(u[1])
-        self.steer = float(np.clip(self.steer + rate * dt, -STEER_LIMIT, STEER_LIMIT))
+        self.steer = min(max(self.steer + rate * dt, -STEER_LIMIT), STEER_LIMIT)
         self._set_steering(self.steer)
-        curvature = np.tan(self.steer) / self.L
+        curvature = math.tan(self.steer) / self.L
         for side, sign in (("left", 1.0), ("right", -1.0)):
             wheel = v * (1 - sign * TRACK / 2 * curvature) / WHEEL_RADIUS
             p.setJointMotorControl2(
@@ -143,7 +144,7 @@ class GroundVehicle:
             self._yaw(self.link[f"trailer{i}"]) for i in (1, 2) if f"trailer{i}" in self.link
         ]
         self._angles = np.array([_wrap_near(a, b) for a, b in zip(yaws, self._angles, strict=True)])
-        return np.r_[pos[0], pos[1], self._angles[0], phi, self._angles[1:]]
+        return np.array([pos[0], pos[1], self._angles[0], phi, *self._angles[1:]])
 
 
 class Quadrotor:
