@@ -12,6 +12,7 @@ which agree to the last bit or so (`tests/test_fast_paths.py` holds the two to 1
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any
 
 import casadi as ca
@@ -68,7 +69,8 @@ EXPRESSIONS: dict[int, str] = {
 
 
 class UnsupportedOperationError(ValueError):
-    """The function uses an operation with no exact numpy twin (erf, IEEE remainder, a call, …)."""
+    """No numpy code stands for the function here: an operation without an exact numpy twin (erf,
+    IEEE remainder), an MX function, or matrix-shaped inputs or outputs."""
 
 
 class NumpyFunction:
@@ -83,10 +85,14 @@ class NumpyFunction:
         for k in range(f.n_out()):
             if f.size2_out(k) != 1:
                 raise UnsupportedOperationError(f"{f.name()}: output {k} is not a column vector")
-        self.name, self.sizes_out = f.name(), [f.size1_out(k) for k in range(f.n_out())]
+        self.function, self.sizes_out = f, [f.size1_out(k) for k in range(f.n_out())]
         namespace: dict[str, Any] = {"np": np}
-        exec(compile(self._source(f, namespace), f"<numpy {self.name}>", "exec"), namespace)
+        exec(compile(self._source(f, namespace), f"<numpy {f.name()}>", "exec"), namespace)
         self._evaluate: Callable[..., tuple[np.ndarray, ...]] = namespace["evaluate"]
+
+    def __reduce__(self) -> tuple[type[NumpyFunction], tuple[ca.Function]]:
+        """Pickled as its CasADi function (generated code does not pickle): translated again on load."""
+        return NumpyFunction, (self.function,)
 
     def _source(self, f: ca.Function, constants: dict[str, Any]) -> str:
         """`evaluate(batch, i0, i1, …)` on inputs (n_i, M or 1), filling outputs (n_o, M) row by row
@@ -123,9 +129,14 @@ class NumpyFunction:
             return [out.T for out in self._evaluate((M,), *columns)]
 
 
+def casadi_rows(f: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
+    """CasADi's own evaluation of `f` over the rows of (M, n_i) inputs, as (M, n_o) outputs."""
+    return [np.asarray(out).T for out in f.call([np.atleast_2d(np.asarray(a, dtype=float)).T for a in args])]
+
+
 def batched(f: ca.Function) -> Callable[..., Sequence[np.ndarray]]:
     """`f` over a batch by numpy where every operation translates, else by CasADi itself."""
     try:
         return NumpyFunction(f)
     except UnsupportedOperationError:
-        return lambda *args: [np.asarray(out).T for out in f.call([np.asarray(a).T for a in args])]
+        return partial(casadi_rows, f)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import operator
+import pickle
 import warnings
 from collections.abc import Callable
 
@@ -12,15 +13,16 @@ import pytest
 
 from tests.conftest import scenario
 from tpfc.app.scenarios import bundled_names
-from tpfc.controllers.batched import EXPRESSIONS, NumpyFunction, UnsupportedOperationError, batched
+from tpfc.controllers.batched import (
+    EXPRESSIONS,
+    NumpyFunction,
+    UnsupportedOperationError,
+    batched,
+    casadi_rows,
+)
 from tpfc.controllers.problem import Problem
 
 TOL = {"rtol": 1e-12, "atol": 1e-12}  # numpy's exp and tan may differ from the C library's in the last ulp
-
-
-def casadi_rows(f: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
-    """CasADi's own evaluation over the columns of (M, n_i) inputs, as (M, n_o) outputs."""
-    return [np.asarray(out).T for out in f.call([a.T for a in args])]
 
 
 def states_around_the_path(pb: Problem, M: int, rng: np.random.Generator) -> np.ndarray:
@@ -131,3 +133,13 @@ def test_an_operation_without_a_numpy_twin_falls_back_to_casadi() -> None:
         NumpyFunction(f)
     args = np.array([[0.3], [-1.2], [4.0]]), np.array([[0.7], [0.5], [1.5]])
     np.testing.assert_array_equal(batched(f)(*args)[0], casadi_rows(f, *args)[0])
+    z = ca.MX.sym("z")
+    mx = ca.Function("mx", [z], [ca.sin(z) * z])
+    np.testing.assert_array_equal(batched(mx)(args[0])[0], casadi_rows(mx, args[0])[0])
+
+
+def test_a_used_problem_pickles_with_its_numpy_functions() -> None:
+    pb = scenario("trailers-paper").problem
+    X = states_around_the_path(pb, 5, np.random.default_rng(0))
+    costs = pb.terminal_costs(X)
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(pb)).terminal_costs(X), costs)
