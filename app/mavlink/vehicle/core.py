@@ -7,6 +7,7 @@ check, controls); the arming machine says when to step the world, send the state
 
 from __future__ import annotations
 
+import functools
 import select
 import time
 from dataclasses import dataclass, field
@@ -57,6 +58,14 @@ class SimOptions:
     out: Path = Path("out/sim")
     quiet: bool = False
     session: str = ""  # the session's log, named in its episode records
+
+
+@functools.lru_cache(maxsize=4)
+def _configured(sc: Scenario, goal: bytes, lower: bytes, upper: bytes) -> Scenario:
+    """The scenario an episode flies, built once per goal and bounds (float64 bytes): rebuilding
+    it at every arming costs time and, in the model's CasADi functions, a little memory."""
+    f = np.frombuffer
+    return with_overrides(sc, goal=f(goal), u_lower=f(lower), u_upper=f(upper))
 
 
 class Vehicle:
@@ -212,7 +221,7 @@ class Vehicle:
             self.announce(f"arming refused: {problem}", mavlink.MAV_SEVERITY_WARNING)
             return mavlink.MAV_RESULT_TEMPORARILY_REJECTED
         lo, hi = self.params.bounds()
-        sc = with_overrides(self.sc, goal=self.mission.goal, u_lower=lo, u_upper=hi)
+        sc = _configured(self.sc, self.mission.goal.tobytes(), lo.tobytes(), hi.tobytes())
         self.plant.close()
         self.plant = self._build_plant(sc)
         self.x = self.x_prev = self.plant.reset([int(self.params["SIM_SEED"]), self.recorder.done])
