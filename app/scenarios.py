@@ -15,6 +15,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from tpfc.app.limits import LIMITS
 from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS
 from tpfc.controllers.costs import Barrier, Cost, StateLimit, periodic_states, point_behind
 from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
@@ -112,6 +113,15 @@ class ILQGSection(Strict):
 class ReplanSection(Strict):
     threshold: Positive = 0.1  # cost fraction, see controllers.replanning
     min_interval: Annotated[int, Field(ge=1)] = 5  # steps between two replans of an episode
+
+    @field_validator("threshold")
+    @classmethod
+    def _in_limits(cls, value: float) -> float:
+        """The range TPFC_REPLAN_THR allows over MAVLink: one table for every door (app.limits)."""
+        why = LIMITS["replan_threshold"].problem(value)
+        if why is not None:
+            raise ValueError(why)
+        return value
 
 
 class GuessSection(Strict):

@@ -76,6 +76,7 @@ def broken(tmp_path: Path):
         (lambda r: r["cost"].update(W_xx=[1.0]), "cost.W_xx", "Extra inputs"),
         (lambda r: r["problem"].update(x0=[0.0, 0.0]), "problem.x0", "expected 4 values"),
         (lambda r: r["problem"].update(N="ten"), "problem.N", "valid integer"),
+        (lambda r: r.update(replan={"threshold": 500.0}), "replan.threshold", "500 outside (0, 100]"),
         (lambda r: r["cost"].update(W_u=[1.0, 2.0, 3.0]), "cost.W_u", "2 diagonal entries"),
         (lambda r: r["problem"].update(u_lower=[1.0, -1.3]), "problem.u_lower", "below u_upper"),
         (lambda r: r["problem"].update(goal=[0.8, 1.3, 0.0, 0.0]), "problem.goal", "inside an obstacle"),
