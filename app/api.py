@@ -93,7 +93,9 @@ def monte_carlo(
     policy = make_policy(sc, method, scenario_guess(sc), replan=replan)
     policy.plan(sc.problem.x0)
     batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, eps, seed), range(runs), progress)
-    summary = {"scenario": sc.name, "seed": seed, "replan": replan, "nominal_cost": policy.nominal.cost}
+    nominal = policy.nominal
+    summary = {"scenario": sc.name, "seed": seed, "replan": replan, "nominal_cost": nominal.cost}
+    summary |= {"nominal_reaches_goal": reaches_goal(sc.problem, nominal.x)}
     summary |= summarize(method, eps, batch, time.perf_counter() - start)
     return MonteCarlo(summary, batch, policy.nominal)
 

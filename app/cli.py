@@ -13,6 +13,9 @@ from tpfc.app.jsonio import write_json
 from tpfc.app.methods import METHODS
 
 if TYPE_CHECKING:
+    import numpy as np
+
+    from tpfc.app.guessing import Guess
     from tpfc.app.scenarios import Scenario
 
 # Commands import what they use when they run: `tpfc control` must print its port at once.
@@ -41,9 +44,17 @@ def _scenario(args: argparse.Namespace) -> Scenario:
     return sc if getattr(args, "solver", None) is None else with_solver(sc, args.solver)
 
 
+def _warn_missed_goal(sc: Scenario, x: np.ndarray, guess: Guess | None = None) -> None:
+    """One line on stderr when the nominal ends outside the goal tolerance (every episode will miss)."""
+    from tpfc.app.guessing import missed_goal
+
+    warning = missed_goal(sc.problem, x, guess)
+    if warning is not None:
+        print(f"tpfc: warning: {warning}", file=sys.stderr)
+
+
 def cmd_plan(args: argparse.Namespace) -> None:
     from tpfc.app.api import plan as plan_nominal
-    from tpfc.app.guessing import missed_goal
     from tpfc.app.report.plots import plot_run
 
     nominal = plan_nominal(_scenario(args))
@@ -55,9 +66,7 @@ def cmd_plan(args: argparse.Namespace) -> None:
         f"guess {guess.time_s:.3f} s ({guess.label}); S_t indefinite at "
         + ", ".join(f"{len(nodes)} nodes ({variant})" for variant, nodes in indefinite.items())
     )
-    warning = missed_goal(sc.problem, plan.x, guess)
-    if warning is not None:
-        print(f"tpfc: warning: {warning}", file=sys.stderr)
+    _warn_missed_goal(sc, plan.x, guess)
     _write_json(
         args.json,
         {
@@ -102,6 +111,7 @@ def cmd_mc(args: argparse.Namespace) -> None:
     progress = sys.stderr.isatty()
     mc = monte_carlo(sc, args.method, args.eps, args.runs, args.seed, progress, not args.no_replan)
     s, nom = mc.summary, mc.nominal
+    _warn_missed_goal(sc, nom.x)
     print(
         f"{sc.name} {args.method} eps={args.eps} runs={args.runs} seed={args.seed}"
         f"{' no replanning' if args.no_replan else ''}: {describe(s)}; "
@@ -140,6 +150,7 @@ def cmd_run(args: argparse.Namespace) -> None:
         progress = sys.stderr.isatty()
         run = run_episode(sc, args.method, args.plant, args.eps, args.seed, progress, args.video)
     summary = run.summary()
+    _warn_missed_goal(sc, run.nominal.x)
     if args.video is not None:
         print(f"video: {args.video}")
     print(

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from tpfc.app.experiments.runner import Episodes, summarize
+from tpfc.app.guessing import reaches_goal
 from tpfc.app.scenarios import Scenario
 
 
@@ -47,7 +48,12 @@ class EpisodeRun:
     def summary(self) -> dict[str, object]:
         """The `run` JSON of DESIGN.md: the `mc` summary of one episode plus what happened in it."""
         sc, ep = self.scenario, self.episode
-        out: dict[str, object] = {"scenario": sc.name, "seed": self.seed, "nominal_cost": self.nominal.cost}
+        out: dict[str, object] = {
+            "scenario": sc.name,
+            "seed": self.seed,
+            "nominal_cost": self.nominal.cost,
+            "nominal_reaches_goal": reaches_goal(sc.problem, self.nominal.x),
+        }
         out |= summarize(self.method, self.eps, ep, self.wall_time_s)
         return out | {
             "plant": self.plant,
