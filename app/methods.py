@@ -70,6 +70,12 @@ def _nmpc(dual_warm: bool, sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -
     return NMPC(sc.problem, guess, _planner(sc), dual_warm=dual_warm)
 
 
+def _nmpc_rti(sc: Scenario, guess: tuple[np.ndarray, np.ndarray]) -> Policy:
+    from tpfc.controllers.rti import RTI
+
+    return RTI(sc.problem, guess, _planner(sc))
+
+
 REGISTRY: dict[str, Method] = {
     m.name: m
     for m in (
@@ -79,6 +85,7 @@ REGISTRY: dict[str, Method] = {
         Method("ilqg", _ilqg),
         Method("nmpc", partial(_nmpc, True), solves_every_step=True),
         Method("nmpc-primal", partial(_nmpc, False), solves_every_step=True),
+        Method("nmpc-rti", _nmpc_rti, solves_every_step=True),
     )
 }
 METHODS: tuple[str, ...] = tuple(REGISTRY)

@@ -1,0 +1,180 @@
+"""NMPC by real-time iterations (`nmpc-rti`): one SQP step of the shrinking-horizon NLP per control
+period, as acados users run NMPC, instead of a solve to convergence.
+
+Each period linearises the transcribed NLP (`controllers.transcription`) at the episode's current
+iterate shifted to the period (stages before t switched off, their states chained to the predicted
+x_t), with the measured state entering the QP only through the bound `Δx_t = x − x_t`, and takes
+the full step of the QP
+
+    min ½ Δwᵀ H Δw + ∇f(w)ᵀ Δw   s.t.  c(w) + ∇c(w)ᵀ Δw = 0,   lbw ≤ w + Δw ≤ ubw
+
+solved by HPIPM's Riccati-based interior point method over the smallest of `WINDOWS` trailing
+windows of the horizon that holds the remaining stages. H is the exact Hessian of the Lagrangian —
+the costs' own Hessians (barriers and steering penalty included) and the dynamics' curvature
+weighted by the multipliers — with each stage's block projected onto the positive semidefinite cone
+(eigenvalues clipped at `MARGIN`), since the Riccati recursion needs convex blocks: on car-paper the
+dynamics' curvature is most of it (without it the closed loop costs twenty times more), and
+clipping follows NMPC more closely than mirroring the negative eigenvalues. The QP gets a fixed
+budget of interior point iterations per period (`QP_OPTIONS`), the real-time property; a QP that
+fails outright keeps the previous iterate's control, counted as a failed solve. The first period
+after `plan` applies the converged nominal, like NMPC.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from tpfc.controllers.nmpc import NMPC
+from tpfc.controllers.planner import Plan, Planner, PlanningError
+from tpfc.controllers.problem import Problem
+from tpfc.controllers.transcription import Transcription
+
+MARGIN = 1e-6  # smallest eigenvalue a stage block of the QP's Hessian is given
+WINDOWS = 16  # QPs over the last N/16, 2N/16, … N stages: each period solves the smallest that fits
+# HPIPM: at most 6 interior point iterations a period (its status 1, the cap, is a usable step)
+QP_OPTIONS: dict[str, Any] = {
+    "mode": "speed",
+    "iter_max": 6,
+    **dict.fromkeys(("res_g_max", "res_b_max", "res_d_max", "res_m_max"), 1e-6),
+}
+QP_USABLE = (0, 1)  # HPIPM's statuses: converged, iteration cap
+RTI_STATUS = "Real_Time_Iteration"  # an SQP iterate, not an optimum: no gains are computed about it
+
+
+def _values(dense: ca.DM) -> np.ndarray:
+    """A dense DM's entries, column-major (three times faster than going through numpy's array)."""
+    return np.array(dense.nonzeros())
+
+
+class Window:
+    """The QP over the last `size` stages of the horizon, its first state fixed by bounds: a period
+    t ≥ N − size solves it with the stages before t switched off, so that a QP covers about the
+    remaining horizon rather than all N stages."""
+
+    def __init__(self, tr: Transcription, size: int, stage_hessian: ca.Function) -> None:
+        N, n, m = tr.N, tr.n, tr.m
+        self.first, self.size = N - size, size
+        self.stage_hessian = stage_hessian.map(size)
+        w = tr.w[self.first * (n + m) :]
+        gaps = ca.vec(tr.gaps[:, self.first :])
+        self.linearise = ca.Function(
+            "linearise", [tr.w, tr.p], [ca.gradient(tr.objective, w), gaps, ca.jacobian(gaps, w)]
+        )
+        blocks = [ca.Sparsity.dense(n + m, n + m)] * size + [ca.Sparsity.dense(n, n)]
+        self.h_sparsity = ca.diagcat(*blocks)
+        stages: dict[str, Any] = {
+            "N": size,
+            "nx": [n] * (size + 1),
+            "nu": [m] * size + [0],
+            "ng": [0] * (size + 1),
+        }
+        options: dict[str, Any] = {**stages, "hpipm": QP_OPTIONS, "print_time": False, "error_on_fail": False}
+        self.qp = ca.conic(
+            "rti_qp", "hpipm", {"h": self.h_sparsity, "a": self.linearise.sparsity_out(2)}, options
+        )
+
+
+class SQPStep:
+    """The linearisation functions and QP solvers of one problem, compiled once."""
+
+    def __init__(self, transcription: Transcription, windows: int = WINDOWS) -> None:
+        tr = self.tr = transcription
+        pb, N, n, m = tr.problem, tr.N, tr.n, tr.m
+        x, u, lam = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("lam", n)
+        xu = ca.vertcat(x, u)
+        stage = pb.stage(x, u) - ca.dot(lam, pb.F(x, u))  # gap x_{k+1} − F(x_k, u_k): its curvature is −λᵀ∇²F
+        stage_hessian = ca.Function("stage_hessian", [xu, lam], [ca.densify(ca.hessian(stage, xu)[0])])
+        self._terminal_hessian = ca.Function(
+            "terminal_hessian", [x], [ca.densify(ca.hessian(pb.terminal(x), x)[0])]
+        )
+        sizes = sorted({int(np.ceil(N * j / windows)) for j in range(1, windows + 1)})
+        self._windows = [Window(tr, size, stage_hessian) for size in sizes]
+
+    def _hessian(self, x: np.ndarray, u: np.ndarray, lam: np.ndarray, t: int, window: Window) -> ca.DM:
+        """The Lagrangian's Hessian over the window, block by stage, each block mirrored to be
+        positive definite."""
+        N, n, m, first, off = self.tr.N, self.tr.n, self.tr.m, window.first, t - window.first
+        raw = window.stage_hessian(np.hstack([x[first:N], u[first:]]).T, lam.reshape(N, n)[first:].T)
+        stages = _values(raw).reshape(window.size, n + m, n + m)  # column-major blocks, each symmetric
+        stages[:off] = MARGIN * np.eye(n + m)  # switched-off stages: no cost, linear dynamics
+        eig, V = np.linalg.eigh(stages[off:])
+        stages[off:] = (V * np.maximum(eig, MARGIN)[:, None, :]) @ V.transpose(0, 2, 1)
+        eig_N, V_N = np.linalg.eigh(_values(self._terminal_hessian(x[N])).reshape(n, n))
+        terminal = (V_N * np.maximum(eig_N, MARGIN)) @ V_N.T
+        nz = np.concatenate([stages.transpose(0, 2, 1).ravel(), terminal.T.ravel()])
+        return ca.DM(window.h_sparsity, ca.DM(nz.tolist()))  # from a list: CasADi reads numpy arrays slower
+
+    def step(self, iterate: Plan, x: np.ndarray, t: int) -> Plan:
+        """One SQP step from the iterate shifted to period t, towards the problem from state x."""
+        tr, n, m = self.tr, self.tr.n, self.tr.m
+        start = time.perf_counter()
+        window = next(w for w in self._windows if w.first <= t)
+        first = window.first * (n + m)
+        xs, us = iterate.x.copy(), iterate.u.copy()
+        xs[:t], us[:t] = xs[t], 0.0  # stages before t switched off, chained to the predicted x_t
+        w = tr.pack(xs, us)
+        grad, gaps, jac = window.linearise(w, tr.parameters(xs[0], t))
+        lbw, ubw, _, _ = tr.bounds(t)
+        lower, upper = lbw[first:] - w[first:], ubw[first:] - w[first:]
+        lower[:n] = upper[:n] = x - xs[t]
+        sol = window.qp(
+            h=self._hessian(xs, us, iterate.lam_g[n:], t, window),
+            g=grad,
+            a=jac,
+            lba=-gaps,
+            uba=-gaps,
+            lbx=lower,
+            ubx=upper,
+        )
+        stats = window.qp.stats()
+        step = _values(sol["x"])
+        if stats["return_status"] not in QP_USABLE or not np.all(np.isfinite(step)):
+            raise PlanningError(str(stats["return_status"]), f"RTI QP at t={t}", "hpipm")
+        w[first:] += step
+        new_x, new_u = tr.unpack(w)
+        new_x[: window.first] = new_x[window.first]
+        lam_x = np.r_[np.zeros(first), _values(sol["lam_x"])]
+        lam_g = iterate.lam_g.copy()
+        lam_g[: n * (window.first + 1)] = np.tile(lam_x[first : first + n], window.first + 1)
+        lam_g[n * (window.first + 1) :] = _values(sol["lam_a"])
+        return Plan(
+            x=new_x,
+            u=new_u,
+            t0=t,
+            cost=float(tr.problem.trajectory_cost(new_x[None], new_u[None])[0]),
+            status=RTI_STATUS,
+            iterations=int(stats["iter_count"]),
+            solve_time_s=time.perf_counter() - start,
+            lam_g=lam_g,
+            lam_u=tr.control_part(lam_x),
+            solver="hpipm",
+        )
+
+
+class RTI(NMPC):
+    """NMPC with one SQP step per control period (real-time iterations), batched over episodes."""
+
+    def __init__(
+        self, problem: Problem, guess: tuple[np.ndarray, np.ndarray], planner: Planner | None = None
+    ) -> None:
+        super().__init__(problem, guess, planner)
+        self.name = "nmpc-rti"
+        self._step: SQPStep | None = None
+
+    @property
+    def sqp(self) -> SQPStep:
+        if self._step is None:
+            self._step = SQPStep(self.planner.transcription)
+        return self._step
+
+    def build(self) -> None:
+        """Compile the planner's cold solver (the nominal) and the QP of the real-time iterations."""
+        self.planner.build()
+        _ = self.sqp
+
+    def _solve(self, x: np.ndarray, t: int, previous: Plan) -> Plan:
+        return self.sqp.step(previous, x, t)
