@@ -1,10 +1,17 @@
-"""NLP backends: the solvers a `Planner` can hand the transcribed problem to.
+"""NLP backends, and the solvers (`--solver`) that pair one for cold plans with one for warm re-solves.
 
 `ipopt` is the reference (general sparse interior point, MUMPS). `fatrop` is an interior point
 method of the same family whose linear algebra is a Riccati recursion over the stages, found by
 CasADi's structure detection in the stage-interleaved NLP. Every backend returns its solution
 in CasADi's conventions (Lagrangian f + λᵀg, bound multipliers positive at an upper bound), and
-its status in Ipopt's vocabulary, so that plans from any backend mean the same thing.
+its status in Ipopt's vocabulary, so that plans from any backend mean the same thing — and a plan
+from one can warm-start the other.
+
+A solver names a backend for each kind of solve: the cold plan from a guess, and the warm
+re-solves (replans, NMPC steps) from a shifted previous plan. fatrop takes no starting
+multipliers (it initialises the equality multipliers by least squares and every bound multiplier
+at 1), so it re-solves from a warm start in several times Ipopt's iterations; `fatrop+ipopt` plans
+with fatrop and re-solves with Ipopt. benchmarks/solvers.py measures them all and picks the default.
 """
 
 from __future__ import annotations
@@ -84,14 +91,30 @@ FATROP = Backend(
     stagewise=True,
 )
 
-BACKENDS: dict[str, Backend] = {b.name: b for b in (IPOPT, FATROP) if ca.has_nlpsol(b.plugin)}
-SOLVERS: tuple[str, ...] = tuple(BACKENDS)
-DEFAULT_SOLVER = "ipopt"  # chosen by benchmarks/solvers.py (see its docstring for the rule)
+
+@dataclass(frozen=True)
+class Solver:
+    """What `--solver` names: the backend of cold plans and the backend of warm re-solves."""
+
+    name: str
+    cold: Backend
+    warm: Backend
 
 
-def backend(name: str) -> Backend:
-    """The backend of this name; ValueError naming those this CasADi build offers."""
+_PAIRS = (("ipopt", IPOPT, IPOPT), ("fatrop", FATROP, FATROP), ("fatrop+ipopt", FATROP, IPOPT))
+SOLVER_TABLE: dict[str, Solver] = {
+    name: Solver(name, cold, warm)
+    for name, cold, warm in _PAIRS
+    if ca.has_nlpsol(cold.plugin) and ca.has_nlpsol(warm.plugin)
+}
+SOLVERS: tuple[str, ...] = tuple(SOLVER_TABLE)
+# benchmarks/solvers.py's pick (its docstring has the rule and the run that decided it)
+DEFAULT_SOLVER = "fatrop+ipopt" if "fatrop+ipopt" in SOLVER_TABLE else "ipopt"
+
+
+def find_solver(name: str) -> Solver:
+    """The solver of this name; ValueError naming those this CasADi build offers."""
     try:
-        return BACKENDS[name]
+        return SOLVER_TABLE[name]
     except KeyError:
         raise ValueError(f"unknown solver {name!r}; expected one of {', '.join(SOLVERS)}") from None

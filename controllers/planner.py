@@ -18,7 +18,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from tpfc.controllers.backends import ACCEPTABLE, DEFAULT_SOLVER, SUCCEEDED, Options, backend
+from tpfc.controllers.backends import ACCEPTABLE, DEFAULT_SOLVER, SUCCEEDED, Backend, Options, find_solver
 from tpfc.controllers.problem import Problem
 from tpfc.controllers.transcription import Transcription
 
@@ -62,8 +62,8 @@ class Plan:
 class Planner:
     """Builds the NLP once; `solve` plans from any state at any start time t0.
 
-    `solver` names the backend; `tol` and `max_iter` mean the same for every backend; `options`
-    go to the backend's own solver as they are."""
+    `solver` names the backends of cold plans and warm re-solves (`controllers.backends`); `tol` and
+    `max_iter` mean the same for every backend; `options` go to both backends' own solvers."""
 
     def __init__(
         self,
@@ -74,16 +74,20 @@ class Planner:
         options: Options | None = None,
     ) -> None:
         self.problem = problem
-        self.backend = backend(solver)
+        self.solvers = find_solver(solver)
         self.tol, self.max_iter, self.options = tol, max_iter, dict(options or {})
         self.transcription = Transcription(problem)
 
     @property
     def solver(self) -> str:
-        return self.backend.name
+        """The solver's name (what `--solver` set)."""
+        return self.solvers.name
+
+    def _backend(self, warm: bool) -> Backend:
+        return self.solvers.warm if warm else self.solvers.cold
 
     def _build(self, warm: bool) -> ca.Function:
-        return self.backend.build(self.transcription.nlp, warm, self.tol, self.max_iter, self.options)
+        return self._backend(warm).build(self.transcription.nlp, warm, self.tol, self.max_iter, self.options)
 
     def build(self) -> None:
         """Compile both solvers now (the cold one plans, the warm one replans), so that no solve's
@@ -109,36 +113,37 @@ class Planner:
         tr = self.transcription
         N, m = tr.N, tr.m
         x_init = np.asarray(x_init, dtype=float)
+        backend = self._backend(warm is not None)
         if not np.all(np.isfinite(x_init)):
-            raise PlanningError("Invalid_Initial_State", f"non-finite start state {x_init}", self.solver)
+            raise PlanningError("Invalid_Initial_State", f"non-finite start state {x_init}", backend.name)
         if not 0 <= t0 < N:
             raise ValueError(f"t0 must be in [0, {N}), got {t0}")
         lbw, ubw, lbu, ubu = tr.bounds(t0)
         args: dict[str, np.ndarray | float] = {"lbx": lbw, "ubx": ubw, "lbg": 0, "ubg": 0}
         if warm is not None:
             xs, us = warm.x.copy(), warm.u.copy()
-            if self.backend.warm_duals:
+            if backend.warm_duals:
                 args["lam_g0"], args["lam_x0"] = self._shifted_duals(warm, t0)
         elif guess is not None:
             xs, us = np.array(guess[0], dtype=float), np.array(guess[1], dtype=float)
         else:
             xs, us = np.tile(x_init, (N + 1, 1)), np.zeros((N, m))
         xs[: t0 + 1], us[:t0] = x_init, 0.0
-        solver = self._warm if warm is not None else self._cold
+        nlpsol = self._warm if warm is not None else self._cold
         start = time.perf_counter()
         args["x0"] = w0 = tr.pack(xs, np.clip(us, lbu, ubu))
-        scale = tr.objective_scale(w0, tr.parameters(x_init, t0)) if self.backend.scales_objective else 1.0
+        scale = tr.objective_scale(w0, tr.parameters(x_init, t0)) if backend.scales_objective else 1.0
         args["p"] = tr.parameters(x_init, t0, scale)
         for key in ("lam_g0", "lam_x0"):
             if key in args:
                 args[key] = scale * np.asarray(args[key])
-        sol = solver(**args)
+        sol = nlpsol(**args)
         elapsed = time.perf_counter() - start
-        stats = solver.stats()
-        status = self.backend.status(stats, self.max_iter)
+        stats = nlpsol.stats()
+        status = backend.status(stats, self.max_iter)
         w = np.asarray(sol["x"]).ravel()
         if status not in ACCEPTED or not np.all(np.isfinite(w)):
-            raise PlanningError(status, f"after {stats['iter_count']} iterations from t0={t0}", self.solver)
+            raise PlanningError(status, f"after {stats['iter_count']} iterations from t0={t0}", backend.name)
         x, u = tr.unpack(w)
         return Plan(
             x=x,
@@ -150,7 +155,7 @@ class Planner:
             solve_time_s=elapsed,
             lam_g=np.asarray(sol["lam_g"]).ravel() / scale,
             lam_u=tr.control_part(np.asarray(sol["lam_x"]).ravel() / scale),
-            solver=self.solver,
+            solver=backend.name,
         )
 
     def _shifted_duals(self, warm: Plan, t0: int) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ from tests.conftest import planned, scenario
 from tpfc.app.guessing import scenario_guess
 from tpfc.app.methods import make_policy
 from tpfc.app.scenarios import with_solver
-from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS
+from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS, find_solver
 from tpfc.controllers.costs import Cost
 from tpfc.controllers.gains import GainComputer, NotOptimalError
 from tpfc.controllers.models import make_model
@@ -85,7 +85,7 @@ def test_paper_gains_equal_the_derivative_where_no_bound_is_active_from_t_on(nam
 @pytest.mark.parametrize("name", ["car-paper", "trailers", "quadrotor"])
 def test_co_state_g0_equals_the_nlp_dynamics_multiplier(name: str, solver: str) -> None:
     policy = planned_by(name, "tpfc", solver)
-    assert policy.nominal.solver == solver
+    assert policy.nominal.solver == find_solver(solver).cold.name
     np.testing.assert_allclose(policy.gains.G[0], -policy.nominal.initial_multiplier, rtol=1e-5, atol=1e-6)
 
 

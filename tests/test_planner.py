@@ -10,7 +10,7 @@ import pytest
 
 from tests.conftest import planned, scenario
 from tpfc.app.scenarios import ScenarioError, bundled_names, with_solver
-from tpfc.controllers.backends import SOLVERS
+from tpfc.controllers.backends import SOLVERS, find_solver
 from tpfc.controllers.planner import ACCEPTED, Plan, Planner, PlanningError
 
 
@@ -45,7 +45,7 @@ def test_trailers_paper_nominal_grazes_the_authors_ellipse_only_briefly() -> Non
 @pytest.mark.parametrize("name", ["car-paper", "quadrotor"])
 def test_every_backend_reaches_ipopts_optimum_from_the_same_guess(name: str, solver: str) -> None:
     reference, plan = nominal_by(name, "ipopt"), nominal_by(name, solver)
-    assert plan.solver == solver and plan.optimal
+    assert plan.solver == find_solver(solver).cold.name and plan.optimal
     assert abs(plan.cost - reference.cost) <= 1e-4 * reference.cost
     np.testing.assert_allclose(plan.u, reference.u, atol=1e-3)
     np.testing.assert_allclose(
