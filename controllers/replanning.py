@@ -126,6 +126,8 @@ class Replanning(AffineFeedback, ABC):
         self._Kx = np.repeat(self._exact_K[None], M, axis=0)
         self._solves = OnlineSolves(M)
         self._last_replan = np.full(M, -self.rule.min_interval)
+        nominal_cost = self._state_costs(self.nominal.x[: self.problem.N])
+        self._state_cost = np.repeat(nominal_cost[None], M, axis=0)  # l(x̄_t) per episode, (M, N)
 
     def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray:
         """max(|Ĵ_t(x) − J̄_t|, l(x) − l(x̄_t)) / J̄_0 per episode.
@@ -136,9 +138,12 @@ class Replanning(AffineFeedback, ABC):
         dx = X - self._x[:, t]
         pred_delta = np.einsum("mi,mi->m", self._G[:, t], dx)
         pred_delta += 0.5 * np.einsum("mi,mij,mj->m", dx, self._P[:, t], dx)
-        zero_u = np.zeros((len(X), self.problem.model.nu))
-        excess = self.problem.stage_costs(X, zero_u) - self.problem.stage_costs(self._x[:, t], zero_u)
+        excess = self._state_costs(X) - self._state_cost[:, t]
         return np.maximum(np.abs(pred_delta), excess) / max(abs(self.nominal.cost), 1e-12)
+
+    def _state_costs(self, X: np.ndarray) -> np.ndarray:
+        """l(x), the state part of the stage cost, for states (M, n)."""
+        return self.problem.stage_costs(X, np.zeros((len(X), self.problem.model.nu)))
 
     def _resolve(self, i: int, t: int, x: np.ndarray) -> Replanned:
         """Episode i's tail problem from the measured state, warm from its nominal re-predicted to
@@ -153,6 +158,7 @@ class Replanning(AffineFeedback, ABC):
         plan, g = done.plan, done.expansion
         self._plans[i] = plan
         self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], done.K[t:]
+        self._state_cost[i, t:] = self._state_costs(plan.x[t : self.problem.N])
         self._G[i, t:], self._P[i, t:], self._Kx[i, t:] = g.G[t:], g.P[t:], done.K_exact[t:]
 
     def act(self, t: int, X: np.ndarray) -> np.ndarray:

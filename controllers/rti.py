@@ -53,29 +53,57 @@ def _values(dense: ca.DM) -> np.ndarray:
 class Window:
     """The QP over the last `size` stages of the horizon, its first state fixed by bounds: a period
     t ≥ N − size solves it with the stages before t switched off, so that a QP covers about the
-    remaining horizon rather than all N stages."""
+    remaining horizon rather than all N stages. `prepare` evaluates at once everything the QP
+    takes but the convexified Hessian: the Hessian's raw stage blocks, gradient, gaps, their
+    Jacobian and the step's bounds."""
 
-    def __init__(self, tr: Transcription, size: int, stage_hessian: ca.Function) -> None:
+    def __init__(
+        self, tr: Transcription, size: int, stage_hessian: ca.Function, terminal_hessian: ca.Function
+    ):
         N, n, m = tr.N, tr.n, tr.m
-        self.first, self.size = N - size, size
-        self.stage_hessian = stage_hessian.map(size)
-        w = tr.w[self.first * (n + m) :]
-        gaps = ca.vec(tr.gaps[:, self.first :])
-        self.linearise = ca.Function(
-            "linearise", [tr.w, tr.p], [ca.gradient(tr.objective, w), gaps, ca.jacobian(gaps, w)]
+        pb, first = tr.problem, N - size
+        self.first, self.size = first, size
+        w = tr.w[first * (n + m) :]
+        stages = ca.reshape(w[: size * (n + m)], n + m, size)
+        lam, x_meas = ca.SX.sym("lam", n, size), ca.SX.sym("x", n)
+        gaps = ca.vec(tr.gaps[:, first:])
+        active = ca.repmat(tr.active[first:].T, m, 1)  # switched-off stages hold their controls at 0
+        free = ca.DM.inf(n, size)
+        free_lower = ca.horzcat(x_meas - stages[:n, 0], -free[:, 1:])
+        free_upper = ca.horzcat(x_meas - stages[:n, 0], free[:, 1:])
+        u_lower = active * ca.repmat(ca.DM(pb.u_lower), 1, size) - stages[n:, :]
+        u_upper = active * ca.repmat(ca.DM(pb.u_upper), 1, size) - stages[n:, :]
+        self.prepare = ca.Function(
+            "prepare",
+            [tr.w, tr.p, lam, x_meas],
+            [
+                stage_hessian.map(size)(stages, lam),
+                terminal_hessian(w[size * (n + m) :]),
+                ca.gradient(tr.objective, w),
+                gaps,
+                ca.jacobian(gaps, w),
+                ca.vertcat(ca.vec(ca.vertcat(free_lower, u_lower)), -ca.DM.inf(n)),
+                ca.vertcat(ca.vec(ca.vertcat(free_upper, u_upper)), ca.DM.inf(n)),
+            ],
         )
         blocks = [ca.Sparsity.dense(n + m, n + m)] * size + [ca.Sparsity.dense(n, n)]
         self.h_sparsity = ca.diagcat(*blocks)
-        stages: dict[str, Any] = {
-            "N": size,
-            "nx": [n] * (size + 1),
-            "nu": [m] * size + [0],
-            "ng": [0] * (size + 1),
+        stages_opts = {"N": size, "nx": [n] * (size + 1), "nu": [m] * size + [0], "ng": [0] * (size + 1)}
+        options: dict[str, Any] = {
+            **stages_opts,
+            "hpipm": QP_OPTIONS,
+            "print_time": False,
+            "error_on_fail": False,
         }
-        options: dict[str, Any] = {**stages, "hpipm": QP_OPTIONS, "print_time": False, "error_on_fail": False}
         self.qp = ca.conic(
-            "rti_qp", "hpipm", {"h": self.h_sparsity, "a": self.linearise.sparsity_out(2)}, options
+            "rti_qp", "hpipm", {"h": self.h_sparsity, "a": self.prepare.sparsity_out(4)}, options
         )
+
+
+def _clipped(blocks: np.ndarray) -> np.ndarray:
+    """Symmetric blocks (k, d, d) with their eigenvalues clipped at MARGIN."""
+    eig, V = np.linalg.eigh(blocks)
+    return (V * np.maximum(eig, MARGIN)[:, None, :]) @ V.transpose(0, 2, 1)
 
 
 class SQPStep:
@@ -88,24 +116,21 @@ class SQPStep:
         xu = ca.vertcat(x, u)
         stage = pb.stage(x, u) - ca.dot(lam, pb.F(x, u))  # gap x_{k+1} − F(x_k, u_k): its curvature is −λᵀ∇²F
         stage_hessian = ca.Function("stage_hessian", [xu, lam], [ca.densify(ca.hessian(stage, xu)[0])])
-        self._terminal_hessian = ca.Function(
+        terminal_hessian = ca.Function(
             "terminal_hessian", [x], [ca.densify(ca.hessian(pb.terminal(x), x)[0])]
         )
         sizes = sorted({int(np.ceil(N * j / windows)) for j in range(1, windows + 1)})
-        self._windows = [Window(tr, size, stage_hessian) for size in sizes]
+        self._windows = [Window(tr, size, stage_hessian, terminal_hessian) for size in sizes]
 
-    def _hessian(self, x: np.ndarray, u: np.ndarray, lam: np.ndarray, t: int, window: Window) -> ca.DM:
-        """The Lagrangian's Hessian over the window, block by stage, each block mirrored to be
-        positive definite."""
-        N, n, m, first, off = self.tr.N, self.tr.n, self.tr.m, window.first, t - window.first
-        raw = window.stage_hessian(np.hstack([x[first:N], u[first:]]).T, lam.reshape(N, n)[first:].T)
-        stages = _values(raw).reshape(window.size, n + m, n + m)  # column-major blocks, each symmetric
-        stages[:off] = MARGIN * np.eye(n + m)  # switched-off stages: no cost, linear dynamics
-        eig, V = np.linalg.eigh(stages[off:])
-        stages[off:] = (V * np.maximum(eig, MARGIN)[:, None, :]) @ V.transpose(0, 2, 1)
-        eig_N, V_N = np.linalg.eigh(_values(self._terminal_hessian(x[N])).reshape(n, n))
-        terminal = (V_N * np.maximum(eig_N, MARGIN)) @ V_N.T
-        nz = np.concatenate([stages.transpose(0, 2, 1).ravel(), terminal.T.ravel()])
+    def _hessian(self, stages: ca.DM, terminal: ca.DM, off: int, window: Window) -> ca.DM:
+        """The Lagrangian's Hessian over the window, each stage block clipped to be convex; the
+        first `off` stages are switched off (no cost, linear dynamics)."""
+        n, d = self.tr.n, self.tr.n + self.tr.m
+        blocks = _values(stages).reshape(window.size, d, d)  # column-major blocks, each symmetric
+        blocks[:off] = MARGIN * np.eye(d)
+        blocks[off:] = _clipped(blocks[off:])
+        last = _clipped(_values(terminal).reshape(1, n, n))
+        nz = np.concatenate([blocks.ravel(), last.ravel()])
         return ca.DM(window.h_sparsity, ca.DM(nz.tolist()))  # from a list: CasADi reads numpy arrays slower
 
     def step(self, iterate: Plan, x: np.ndarray, t: int) -> Plan:
@@ -117,19 +142,10 @@ class SQPStep:
         xs, us = iterate.x.copy(), iterate.u.copy()
         xs[:t], us[:t] = xs[t], 0.0  # stages before t switched off, chained to the predicted x_t
         w = tr.pack(xs, us)
-        grad, gaps, jac = window.linearise(w, tr.parameters(xs[0], t))
-        lbw, ubw, _, _ = tr.bounds(t)
-        lower, upper = lbw[first:] - w[first:], ubw[first:] - w[first:]
-        lower[:n] = upper[:n] = x - xs[t]
-        sol = window.qp(
-            h=self._hessian(xs, us, iterate.lam_g[n:], t, window),
-            g=grad,
-            a=jac,
-            lba=-gaps,
-            uba=-gaps,
-            lbx=lower,
-            ubx=upper,
-        )
+        lam = iterate.lam_g[n * (window.first + 1) :].reshape(window.size, n).T
+        stages, terminal, grad, gaps, jac, lower, upper = window.prepare(w, tr.parameters(xs[0], t), lam, x)
+        h = self._hessian(stages, terminal, t - window.first, window)
+        sol = window.qp(h=h, g=grad, a=jac, lba=-gaps, uba=-gaps, lbx=lower, ubx=upper)
         stats = window.qp.stats()
         step = _values(sol["x"])
         if stats["return_status"] not in QP_USABLE or not np.all(np.isfinite(step)):
