@@ -35,17 +35,13 @@ class Nominal:
     gains: Gains
     gain_time_s: float
     indefinite_nodes: dict[Variant, list[int]]  # per gain variant, where its S_t is not positive definite
+    solver: str  # the `--solver` name (`plan.solver` is the backend that solved the nominal)
 
     @property
     def reaches_goal(self) -> bool:
         """Whether the nominal ends within the goal tolerance: Ipopt can succeed and still stop
         short of the goal when the horizon is too short for the manoeuvre (then report it)."""
         return reaches_goal(self.scenario.problem, self.plan.x)
-
-    @property
-    def solver(self) -> str:
-        """The backend that solved the nominal."""
-        return self.plan.solver
 
 
 @dataclass(frozen=True)
@@ -74,7 +70,7 @@ def plan(scenario: Scenario | str, variant: Variant = "paper", solver: str | Non
     elapsed = time.perf_counter() - start
     every = {v: gains if v == variant else computer.compute(nominal, v) for v in VARIANTS}
     indefinite = {v: g.indefinite_nodes for v, g in every.items()}
-    return Nominal(sc, guess, nominal, gains, elapsed, indefinite)
+    return Nominal(sc, guess, nominal, gains, elapsed, indefinite, planner.solver)
 
 
 def monte_carlo(

@@ -97,3 +97,12 @@ def test_unknown_solver_is_an_error_naming_those_offered() -> None:
 def test_non_finite_start_state_is_refused_before_ipopt_runs(car_paper) -> None:
     with pytest.raises(PlanningError, match="non-finite"):
         car_paper.planner.solve(np.array([0.0, np.nan, 0.0, 0.0]))
+
+
+def test_the_notebook_plan_reports_its_solver_and_where_each_variant_is_ill_posed() -> None:
+    import tpfc
+
+    nominal = tpfc.plan(scenario("car-paper"), "active-set", solver="ipopt")
+    assert nominal.solver == "ipopt" == nominal.plan.solver and nominal.plan.optimal
+    assert nominal.gains.variant == "active-set"
+    assert nominal.indefinite_nodes["paper"] and nominal.indefinite_nodes["active-set"] == []
