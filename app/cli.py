@@ -105,9 +105,8 @@ def cmd_mc(args: argparse.Namespace) -> None:
     from tpfc.app.api import monte_carlo
     from tpfc.app.experiments.runner import describe
     from tpfc.app.report.plots import plot_run
-    from tpfc.app.scenarios import load_scenario
 
-    sc = load_scenario(args.scenario)
+    sc = _scenario(args)
     progress = sys.stderr.isatty()
     mc = monte_carlo(sc, args.method, args.eps, args.runs, args.seed, progress, not args.no_replan)
     s, nom = mc.summary, mc.nominal
@@ -128,10 +127,9 @@ def cmd_mc(args: argparse.Namespace) -> None:
 def cmd_run(args: argparse.Namespace) -> None:
     from tpfc.app.limits import check_options
     from tpfc.app.report.plots import plot_run
-    from tpfc.app.scenarios import load_scenario
 
     check_options({"eps": args.eps, "seed": args.seed})
-    sc = load_scenario(args.scenario)
+    sc = _scenario(args)
     if args.link == "mavlink":
         from tpfc.app.mavlink.run import run_linked_episode
         from tpfc.app.mavlink.shutdown import interruptible
@@ -142,7 +140,15 @@ def cmd_run(args: argparse.Namespace) -> None:
             raise ValueError("--video films the episode in this process: add --link none")
         with interruptible():  # SIGTERM too stops both processes the way Ctrl-C does
             run = run_linked_episode(
-                sc, args.method, args.eps, args.seed, args.out, args.gcs, not args.realtime, args.signing_key
+                sc,
+                args.method,
+                args.eps,
+                args.seed,
+                args.out,
+                args.gcs,
+                not args.realtime,
+                args.signing_key,
+                solver=args.solver,
             )
     else:
         from tpfc.app.api import run_episode
@@ -238,9 +244,8 @@ def cmd_sweep(args: argparse.Namespace) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> None:
     from tpfc.app.experiments.bench import bench
-    from tpfc.app.scenarios import load_scenario
 
-    sc, methods = load_scenario(args.scenario), args.methods.split(",")
+    sc, methods = _scenario(args), args.methods.split(",")
     result = bench(sc, methods, args.runs, args.eps, args.seed, not args.no_replan)
     _write_json(args.json, _with_null_count(result))
 
@@ -276,6 +281,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("mc", help="Monte Carlo episodes on the noisy model")
     s.add_argument("scenario")
+    _solver_option(s)
     s.add_argument("--method", choices=METHODS, default="tpfc")
     s.add_argument("--eps", type=float, required=True, help="noise level ε")
     s.add_argument("--runs", type=int, required=True)
@@ -287,6 +293,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("run", help="one closed-loop episode: vehicle and companion over MAVLink by default")
     s.add_argument("scenario")
+    _solver_option(s)
     s.add_argument("--plant", choices=("model", "physics"), default="physics")
     s.add_argument(
         "--link",
@@ -331,6 +338,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("control", help="the policy as a MAVLink companion of a vehicle")
     s.add_argument("--connect", default="udpin:127.0.0.1:14540", help="link URL (udpin:… listens)")
+    _solver_option(s)
     s.add_argument("--scenario", required=True, help="the problem to plan (costs, model, obstacles)")
     s.add_argument("--method", choices=METHODS, default="tpfc-active")
     s.add_argument("--signing-key", type=Path)
@@ -356,6 +364,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("bench", help="time planning, gains and online control per method")
     s.add_argument("scenario")
+    _solver_option(s)
     s.add_argument("--methods", default="tpfc,tpfc-active,tlqr,ilqg,nmpc")
     s.add_argument("--runs", type=int, default=20, help="model episodes per method for the cost statistics")
     s.add_argument("--eps", type=float, default=0.05)

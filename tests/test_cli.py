@@ -38,6 +38,8 @@ def test_plan_writes_the_design_json_and_a_plot(tmp_path: Path) -> None:
     plan = json.loads((tmp_path / "p.json").read_text())
     for key in ("scenario", "status", "cost", "solve_time_s", "iterations", "x", "u", "K", "G0"):
         assert key in plan
+    assert plan["reaches_goal"] is True and plan["guess_time_s"] >= 0
+    assert set(plan["indefinite_nodes"]) == {"paper", "active-set"}
     assert np.shape(plan["x"]) == (181, 6) and np.shape(plan["u"]) == (180, 2)
     assert np.shape(plan["K"]) == (180, 2, 6) and np.shape(plan["G0"]) == (6,)
     assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -91,6 +93,17 @@ def test_errors_are_one_line_on_stderr_with_a_non_zero_exit(tmp_path: Path) -> N
     assert out.returncode == 1 and str(bad) in out.stderr and out.stderr.strip().count("\n") == 0
     out = tpfc("mc", "car-paper", "--eps", "0.1", "--runs", "0")
     assert out.returncode == 2 and "--runs" in out.stderr
+    out = tpfc("plan", "quadrotor", "--solver", "nope")
+    assert out.returncode == 1 and "solver" in out.stderr and "ipopt" in out.stderr
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_the_solver_option_reaches_the_plan(tmp_path: Path, solver: str) -> None:
+    out = tpfc("plan", "quadrotor", "--solver", solver, "--json", str(tmp_path / "p.json"))
+    assert out.returncode == 0, out.stderr
+    plan = json.loads((tmp_path / "p.json").read_text())
+    assert plan["solver"] == solver and plan["status"] == "Solve_Succeeded"
+    assert plan["cost"] == pytest.approx(2193.14, rel=1e-4)  # the same optimum from either backend
 
 
 # Scenario tests: one closed-loop episode per vehicle, PyBullet behind a MAVLink vehicle process and

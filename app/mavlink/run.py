@@ -52,6 +52,7 @@ def run_linked_episode(
     lockstep: bool = True,
     key: Path | None = None,
     timeout_s: float = 900.0,
+    solver: str | None = None,
 ) -> EpisodeRun:
     """One episode as vehicle + companion processes, scored as the runner scores its own;
     LinkedRunError if either process fails or the episode ends early."""
@@ -65,7 +66,8 @@ def run_linked_episode(
     signing = ["--signing-key", str(key)] if key is not None else []
     scenario = str(sc.path)
     companion = _cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario, "--method", method,
-                     "--arm", "--episodes", "1", "--out", str(out), *signing)  # fmt: skip
+                     "--arm", "--episodes", "1", "--out", str(out), *signing,
+                     *(["--solver", solver] if solver else []))  # fmt: skip
 
     def vehicle(port: str) -> list[str]:
         return _cli("sim", scenario, "--companion", f"udpout:127.0.0.1:{port}", "--gcs", gcs,

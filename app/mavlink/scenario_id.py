@@ -32,8 +32,9 @@ def describe(code: int) -> str:
 
 
 def digest(sc: Scenario) -> int:
-    """31 bits of the SHA-256 of the scenario's content (a NAMED_VALUE_INT is an int32)."""
-    spec = sc.spec.model_dump(mode="json", exclude={"name", "description"})
+    """31 bits of the SHA-256 of the scenario's content (a NAMED_VALUE_INT is an int32); how the
+    companion solves it (`[solver]`, `--solver`) is the companion's own business."""
+    spec = sc.spec.model_dump(mode="json", exclude={"name", "description", "solver"})
     raw = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).digest()
     return int.from_bytes(raw[:4], "little") & 0x7FFFFFFF
 

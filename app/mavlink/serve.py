@@ -90,12 +90,13 @@ def serve_companion(args: argparse.Namespace) -> None:
         print(f"listening on {link.bound}", flush=True)  # before the solver imports: `tpfc run` waits
     link.tlog = Tlog(claim_beside(args.tlog)) if args.tlog else None
     from tpfc.app.mavlink.companion import Companion, ControlOptions
-    from tpfc.app.scenarios import load_scenario
+    from tpfc.app.scenarios import load_scenario, with_solver
 
     opts = ControlOptions(method=args.method, arm=args.arm, episodes=args.episodes, out=args.out)
     try:
         with interruptible():
-            Companion(load_scenario(args.scenario), link, opts).run()
+            sc = load_scenario(args.scenario)
+            Companion(sc if args.solver is None else with_solver(sc, args.solver), link, opts).run()
     finally:
         if link.tlog is not None:
             link.tlog.close()
