@@ -42,13 +42,11 @@ class ReplanRule:
 
 @dataclass(frozen=True)
 class Replanned:
-    """A replan's plan, T-PFC's expansion about it, the gain the policy applies and the derivative
-    of the optimal policy (the active-set K) that the next replan's warm start rolls out."""
+    """A replan's plan, T-PFC's expansion about it and the gain the policy applies."""
 
     plan: Plan
     expansion: Gains
     K: np.ndarray
-    K_exact: np.ndarray
 
     @property
     def iterations(self) -> int:
@@ -61,7 +59,9 @@ class Replanning(AffineFeedback, ABC):
     Subclasses choose the gain they apply (`feedback_gain`) and T-PFC's variant of the expansion
     about a plan (`expansion`): its co-state G and cost-to-go Hessian P are what the rule reads, for
     every subclass, since they predict the cost an episode is charged. A replan's warm start rolls
-    out the active-set K, the derivative of the optimal policy, whatever gain the policy applies.
+    out the active-set K about the plan it replaces, the derivative of the optimal policy, whatever
+    gain the policy applies: computed when a replan first needs it (`_exact_gain`), so that it costs
+    the paper variant and T-LQR nothing offline and nothing in an episode that never replans.
     """
 
     def __init__(
@@ -78,6 +78,7 @@ class Replanning(AffineFeedback, ABC):
         self.gain_computer = GainComputer(problem)
         self._start = FirstOrderStart(problem)
         self._gains: Gains | None = None
+        self._exact: dict[int, tuple[Plan, np.ndarray]] = {}
         self._solves = OnlineSolves()
 
     @abstractmethod
@@ -90,10 +91,15 @@ class Replanning(AffineFeedback, ABC):
 
     def _gains_about(self, plan: Plan) -> Replanned:
         expansion = self.expansion(plan)
-        exact = (
-            expansion if expansion.variant == "active-set" else self.gain_computer.compute(plan, "active-set")
-        )
-        return Replanned(plan, expansion, self.feedback_gain(plan, expansion), exact.K)
+        if expansion.variant == "active-set":
+            self._exact[id(plan)] = plan, expansion.K
+        return Replanned(plan, expansion, self.feedback_gain(plan, expansion))
+
+    def _exact_gain(self, plan: Plan) -> np.ndarray:
+        """The active-set K about a plan (kept with the plan, so that an id is never reused)."""
+        if id(plan) not in self._exact:
+            self._exact[id(plan)] = plan, self.gain_computer.compute(plan, "active-set").K
+        return self._exact[id(plan)][1]
 
     @property
     def gains(self) -> Gains:
@@ -110,10 +116,11 @@ class Replanning(AffineFeedback, ABC):
 
     def adopt(self, nominal: Plan) -> None:
         """Follow a nominal solved elsewhere (by a policy sharing this planner) with gains of our own."""
+        self._exact = {}
         start = time.perf_counter()
         about = self._gains_about(nominal)
         self.gain_time_s = time.perf_counter() - start
-        self._gains, self._exact_K = replace(about.expansion, K=about.K), about.K_exact
+        self._gains = replace(about.expansion, K=about.K)
         self._set_nominal(nominal, about.K)
 
     def start(self, episodes: int) -> None:
@@ -123,7 +130,7 @@ class Replanning(AffineFeedback, ABC):
         self._plans: list[Plan] = [self.nominal] * M
         self._G = np.repeat(g.G[None], M, axis=0)
         self._P = np.repeat(g.P[None], M, axis=0)
-        self._Kx = np.repeat(self._exact_K[None], M, axis=0)
+        self._exact = {k: v for k, v in self._exact.items() if v[0] is self.nominal}
         self._solves = OnlineSolves(M)
         self._last_replan = np.full(M, -self.rule.min_interval)
         nominal_cost = self._state_costs(self.nominal.x[: self.problem.N])
@@ -148,7 +155,8 @@ class Replanning(AffineFeedback, ABC):
     def _resolve(self, i: int, t: int, x: np.ndarray) -> Replanned:
         """Episode i's tail problem from the measured state, warm from its nominal re-predicted to
         first order, and the gains about the new plan."""
-        warm = self._start.predict(self._plans[i], self._Kx[i], self._G[i], self._P[i], x, t)
+        current = self._plans[i]
+        warm = self._start.predict(current, self._exact_gain(current), self._G[i], self._P[i], x, t)
         return self._gains_about(self.planner.solve(x, t0=t, warm=warm))
 
     def _replan(self, i: int, t: int, x: np.ndarray) -> None:
@@ -159,7 +167,7 @@ class Replanning(AffineFeedback, ABC):
         self._plans[i] = plan
         self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], done.K[t:]
         self._state_cost[i, t:] = self._state_costs(plan.x[t : self.problem.N])
-        self._G[i, t:], self._P[i, t:], self._Kx[i, t:] = g.G[t:], g.P[t:], done.K_exact[t:]
+        self._G[i, t:], self._P[i, t:] = g.G[t:], g.P[t:]
 
     def act(self, t: int, X: np.ndarray) -> np.ndarray:
         """Replan the episodes whose cost fraction is past the threshold, then the feedback law."""
