@@ -45,21 +45,38 @@ QP_USABLE = (0, 1)  # HPIPM's statuses: converged, iteration cap
 RTI_STATUS = "Real_Time_Iteration"  # an SQP iterate, not an optimum: no gains are computed about it
 
 
-def _values(dense: ca.DM) -> np.ndarray:
-    """A dense DM's entries, column-major (three times faster than going through numpy's array)."""
-    return np.array(dense.nonzeros())
+class Buffered:
+    """A compiled function evaluated in place on numpy arrays bound to it once: CasADi reads and
+    writes them directly (`Function.buffer`), with no conversion of the thousands of nonzeros a
+    period's QP moves. `inputs` are bound as given, the others to zeros (an unbound input is a null
+    pointer that not every plugin checks for); every output gets an array in `out`."""
+
+    def __init__(self, f: ca.Function, inputs: dict[str, np.ndarray]) -> None:
+        self.buffer, self._evaluate = f.buffer()
+        self.inputs = {name: inputs.get(name, np.zeros(f.nnz_in(name))) for name in f.name_in()}
+        self.out = {name: np.zeros(f.nnz_out(name)) for name in f.name_out()}
+        # CasADi's stubs ask for a byte size, which its binding takes from the view itself
+        for name, array in self.inputs.items():
+            self.buffer.set_arg(f.index_in(name), array.data)  # type: ignore[call-arg]
+        for name, array in self.out.items():
+            self.buffer.set_res(f.index_out(name), array.data)  # type: ignore[call-arg]
+
+    def __call__(self) -> dict[str, Any]:
+        """Evaluate; the statistics of the evaluation."""
+        self._evaluate()
+        return dict(self.buffer.stats())
 
 
 class Window:
     """The QP over the last `size` stages of the horizon, its first state fixed by bounds: a period
     t ≥ N − size solves it with the stages before t switched off, so that a QP covers about the
     remaining horizon rather than all N stages. `prepare` evaluates at once everything the QP
-    takes but the convexified Hessian: the Hessian's raw stage blocks, gradient, gaps, their
-    Jacobian and the step's bounds."""
+    takes but the convexified Hessian — the Hessian's raw stage blocks, the gradient, the gaps'
+    negatives and Jacobian, the step's bounds — into the arrays the QP reads."""
 
     def __init__(
         self, tr: Transcription, size: int, stage_hessian: ca.Function, terminal_hessian: ca.Function
-    ):
+    ) -> None:
         N, n, m = tr.N, tr.n, tr.m
         pb, first = tr.problem, N - size
         self.first, self.size = first, size
@@ -73,31 +90,44 @@ class Window:
         free_upper = ca.horzcat(x_meas - stages[:n, 0], free[:, 1:])
         u_lower = active * ca.repmat(ca.DM(pb.u_lower), 1, size) - stages[n:, :]
         u_upper = active * ca.repmat(ca.DM(pb.u_upper), 1, size) - stages[n:, :]
-        self.prepare = ca.Function(
+        prepare = ca.Function(
             "prepare",
             [tr.w, tr.p, lam, x_meas],
             [
                 stage_hessian.map(size)(stages, lam),
                 terminal_hessian(w[size * (n + m) :]),
                 ca.gradient(tr.objective, w),
-                gaps,
+                -gaps,
                 ca.jacobian(gaps, w),
                 ca.vertcat(ca.vec(ca.vertcat(free_lower, u_lower)), -ca.DM.inf(n)),
                 ca.vertcat(ca.vec(ca.vertcat(free_upper, u_upper)), ca.DM.inf(n)),
             ],
+            ["w", "p", "lam", "x"],
+            ["blocks", "terminal", "grad", "neg_gaps", "jac", "lower", "upper"],
         )
         blocks = [ca.Sparsity.dense(n + m, n + m)] * size + [ca.Sparsity.dense(n, n)]
-        self.h_sparsity = ca.diagcat(*blocks)
-        stages_opts = {"N": size, "nx": [n] * (size + 1), "nu": [m] * size + [0], "ng": [0] * (size + 1)}
+        h_sparsity = ca.diagcat(*blocks)
+        stage_dims = {"N": size, "nx": [n] * (size + 1), "nu": [m] * size + [0], "ng": [0] * (size + 1)}
         options: dict[str, Any] = {
-            **stages_opts,
+            **stage_dims,
             "hpipm": QP_OPTIONS,
             "print_time": False,
             "error_on_fail": False,
         }
-        self.qp = ca.conic(
-            "rti_qp", "hpipm", {"h": self.h_sparsity, "a": self.prepare.sparsity_out(4)}, options
-        )
+        qp = ca.conic("rti_qp", "hpipm", {"h": h_sparsity, "a": prepare.sparsity_out(4)}, options)
+        sizes = {"w": tr.n_w, "p": prepare.nnz_in(1), "lam": n * size, "x": n}
+        self.prepare = Buffered(prepare, {k: np.zeros(v) for k, v in sizes.items()})
+        made = self.prepare.out
+        self.h = np.zeros(h_sparsity.nnz())
+        bound = {"h": self.h, "g": made["grad"], "a": made["jac"], "lba": made["neg_gaps"]}
+        self._qp_inputs = bound | {"uba": made["neg_gaps"], "lbx": made["lower"], "ubx": made["upper"]}
+        self._qp = qp
+
+    def fresh_qp(self) -> Buffered:
+        """The QP bound to this window's arrays, on a memory of its own: through one buffer HPIPM's
+        memory carries each solve into the next, which under the iteration cap changes the step
+        (the plain call starts afresh every time). A new buffer costs about 0.1 ms."""
+        return Buffered(self._qp, self._qp_inputs)
 
 
 def _clipped(blocks: np.ndarray) -> np.ndarray:
@@ -122,16 +152,15 @@ class SQPStep:
         sizes = sorted({int(np.ceil(N * j / windows)) for j in range(1, windows + 1)})
         self._windows = [Window(tr, size, stage_hessian, terminal_hessian) for size in sizes]
 
-    def _hessian(self, stages: ca.DM, terminal: ca.DM, off: int, window: Window) -> ca.DM:
-        """The Lagrangian's Hessian over the window, each stage block clipped to be convex; the
+    def _convexify(self, window: Window, off: int) -> None:
+        """The QP's Hessian from `prepare`'s raw blocks, each stage block clipped to be convex; the
         first `off` stages are switched off (no cost, linear dynamics)."""
-        n, d = self.tr.n, self.tr.n + self.tr.m
-        blocks = _values(stages).reshape(window.size, d, d)  # column-major blocks, each symmetric
+        n, d, size = self.tr.n, self.tr.n + self.tr.m, window.size
+        raw = window.prepare.out["blocks"].reshape(size, d, d)  # column-major blocks, each symmetric
+        blocks = window.h[: size * d * d].reshape(size, d, d)
         blocks[:off] = MARGIN * np.eye(d)
-        blocks[off:] = _clipped(blocks[off:])
-        last = _clipped(_values(terminal).reshape(1, n, n))
-        nz = np.concatenate([blocks.ravel(), last.ravel()])
-        return ca.DM(window.h_sparsity, ca.DM(nz.tolist()))  # from a list: CasADi reads numpy arrays slower
+        blocks[off:] = _clipped(raw[off:])
+        window.h[size * d * d :] = _clipped(window.prepare.out["terminal"].reshape(1, n, n)).ravel()
 
     def step(self, iterate: Plan, x: np.ndarray, t: int) -> Plan:
         """One SQP step from the iterate shifted to period t, towards the problem from state x."""
@@ -141,22 +170,25 @@ class SQPStep:
         first = window.first * (n + m)
         xs, us = iterate.x.copy(), iterate.u.copy()
         xs[:t], us[:t] = xs[t], 0.0  # stages before t switched off, chained to the predicted x_t
-        w = tr.pack(xs, us)
-        lam = iterate.lam_g[n * (window.first + 1) :].reshape(window.size, n).T
-        stages, terminal, grad, gaps, jac, lower, upper = window.prepare(w, tr.parameters(xs[0], t), lam, x)
-        h = self._hessian(stages, terminal, t - window.first, window)
-        sol = window.qp(h=h, g=grad, a=jac, lba=-gaps, uba=-gaps, lbx=lower, ubx=upper)
-        stats = window.qp.stats()
-        step = _values(sol["x"])
-        if stats["return_status"] not in QP_USABLE or not np.all(np.isfinite(step)):
+        args = window.prepare.inputs
+        args["w"][:] = w = tr.pack(xs, us)
+        args["p"][:] = tr.parameters(xs[0], t)
+        args["lam"][:] = iterate.lam_g[n * (window.first + 1) :]
+        args["x"][:] = x
+        window.prepare()
+        self._convexify(window, t - window.first)
+        qp = window.fresh_qp()
+        stats = qp()
+        result = qp.out
+        if stats["return_status"] not in QP_USABLE or not np.all(np.isfinite(result["x"])):
             raise PlanningError(str(stats["return_status"]), f"RTI QP at t={t}", "hpipm")
-        w[first:] += step
+        w[first:] += result["x"]
         new_x, new_u = tr.unpack(w)
         new_x[: window.first] = new_x[window.first]
-        lam_x = np.r_[np.zeros(first), _values(sol["lam_x"])]
+        lam_x = np.r_[np.zeros(first), result["lam_x"]]
         lam_g = iterate.lam_g.copy()
         lam_g[: n * (window.first + 1)] = np.tile(lam_x[first : first + n], window.first + 1)
-        lam_g[n * (window.first + 1) :] = _values(sol["lam_a"])
+        lam_g[n * (window.first + 1) :] = result["lam_a"]
         return Plan(
             x=new_x,
             u=new_u,
