@@ -3,8 +3,9 @@ measured state at every step and apply its first control.
 
 One compiled solver serves every horizon (see `controllers.planner`), and each solve is warm-
 started from the episode's previous solution — whose tail, in absolute time indices, is the
-shifted plan. `dual_warm=False` passes the primal values only (Ipopt's default start for the
-duals), to measure what the dual warm start buys. A failed solve falls back to the previous
+shifted plan (primal and dual values, by the solver's warm backend: Ipopt for the default
+`fatrop+ipopt`). `dual_warm=False` passes the primal values only to the cold backend (its default
+start for the duals), to measure what the dual warm start buys. A failed solve falls back to the previous
 plan's control for this step and is counted.
 """
 
@@ -21,7 +22,7 @@ from tpfc.controllers.problem import Problem
 
 
 class NMPC:
-    """Shrinking-horizon nonlinear MPC, batched over episodes (one Ipopt solve per episode-step)."""
+    """Shrinking-horizon nonlinear MPC, batched over episodes (one NLP solve per episode-step)."""
 
     def __init__(
         self,
