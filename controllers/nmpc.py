@@ -15,13 +15,13 @@ from functools import partial
 
 import numpy as np
 
-from tpfc.controllers.online import OnlineSolves
+from tpfc.controllers.online import OnlineSolves, OwnPlanner
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.policy import PolicyStats, planned
 from tpfc.controllers.problem import Problem
 
 
-class NMPC:
+class NMPC(OwnPlanner):
     """Shrinking-horizon nonlinear MPC, batched over episodes (one NLP solve per episode-step)."""
 
     def __init__(
@@ -41,14 +41,6 @@ class NMPC:
     def nominal(self) -> Plan:
         """The first plan, from the start state (RuntimeError before `plan`)."""
         return planned(self._nominal, self.name)
-
-    def build(self) -> None:
-        """Compile the planner's solvers: the cold one for `plan`, the warm one for every step."""
-        self.planner.build()
-
-    def plan(self, x0: np.ndarray) -> None:
-        """The first solve, from the start state and the guess: what step 0 applies."""
-        self.adopt(self.planner.solve(x0, guess=self.guess))
 
     def adopt(self, nominal: Plan) -> None:
         """Start from a plan solved elsewhere (by a policy sharing this planner)."""

@@ -1,4 +1,5 @@
-"""Bookkeeping of the online solves of a batch: T-PFC's and T-LQR's replans, NMPC's every step.
+"""What the policies that solve online share: their own planner, and the bookkeeping of the
+solves of a batch (T-PFC's and T-LQR's replans, NMPC's every step).
 
 A failed solve is counted, never raised: the episode carries on with the plan it had.
 """
@@ -11,7 +12,7 @@ from typing import Protocol, TypeVar
 
 import numpy as np
 
-from tpfc.controllers.planner import PlanningError
+from tpfc.controllers.planner import Plan, Planner, PlanningError
 from tpfc.controllers.policy import PolicyStats
 
 
@@ -59,3 +60,22 @@ class OnlineSolves:
             self.iterations.copy(),
             int(self.attempts.sum()),
         )
+
+
+class OwnPlanner:
+    """A policy that plans its nominal with a planner of its own, from its guess, and then adopts it
+    (T-PFC and T-LQR replan with that planner, NMPC re-solves every step with it)."""
+
+    planner: Planner
+    guess: tuple[np.ndarray, np.ndarray]
+
+    def adopt(self, nominal: Plan) -> None:
+        raise NotImplementedError
+
+    def build(self) -> None:
+        """Compile the planner's solvers: the cold one for `plan`, the warm one for online re-solves."""
+        self.planner.build()
+
+    def plan(self, x0: np.ndarray) -> None:
+        """Solve the nominal from the start state and the guess, then adopt it."""
+        self.adopt(self.planner.solve(x0, guess=self.guess))

@@ -25,7 +25,7 @@ import numpy as np
 
 from tpfc.controllers.feedback import AffineFeedback
 from tpfc.controllers.gains import GainComputer, Gains
-from tpfc.controllers.online import OnlineSolves
+from tpfc.controllers.online import OnlineSolves, OwnPlanner
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.policy import PolicyStats, planned
 from tpfc.controllers.problem import Problem
@@ -53,7 +53,7 @@ class Replanned:
         return self.plan.iterations
 
 
-class Replanning(AffineFeedback, ABC):
+class Replanning(OwnPlanner, AffineFeedback, ABC):
     """An NLP nominal with feedback gains about it, re-solved per episode when the cost drifts.
 
     Subclasses choose the gain they apply (`feedback_gain`) and T-PFC's variant of the expansion
@@ -105,14 +105,6 @@ class Replanning(AffineFeedback, ABC):
     def gains(self) -> Gains:
         """The gains about the nominal: the applied K with T-PFC's G and P (RuntimeError before `plan`)."""
         return planned(self._gains, self.name)
-
-    def build(self) -> None:
-        """Compile the planner's solvers: the cold one for `plan`, the warm one for replans."""
-        self.planner.build()
-
-    def plan(self, x0: np.ndarray) -> None:
-        """Solve the nominal from the guess, then its gains."""
-        self.adopt(self.planner.solve(x0, guess=self.guess))
 
     def adopt(self, nominal: Plan) -> None:
         """Follow a nominal solved elsewhere (by a policy sharing this planner) with gains of our own."""
