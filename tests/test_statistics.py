@@ -64,12 +64,17 @@ def test_the_median_interval_covers_the_true_median_about_95_times_in_100() -> N
 
 def test_the_median_interval_is_scipys_percentile_bootstrap_and_reproducible() -> None:
     sample = np.random.default_rng(2).lognormal(10.0, 0.5, 60)
-    median, (lo, hi) = median_ci(sample, resamples=4000)
-    ref = stats.bootstrap((sample,), np.median, confidence_level=0.95, n_resamples=4000, method="percentile")
+    median, (lo, hi) = median_ci(sample, resamples=20_000)
+    # scipy's own percentile bootstrap, seeded (an unseeded reference made this test fail at random);
+    # 20 000 resamples put both intervals on the same or the neighbouring order statistics
+    ref = stats.bootstrap(
+        (sample,), np.median, confidence_level=0.95, n_resamples=20_000, method="percentile",
+        rng=np.random.default_rng(0),
+    )  # fmt: skip
     assert median == np.median(sample)
     assert lo == pytest.approx(ref.confidence_interval.low, rel=0.01)
     assert hi == pytest.approx(ref.confidence_interval.high, rel=0.01)
-    assert median_ci(sample, resamples=4000) == (median, (lo, hi))
+    assert median_ci(sample, resamples=20_000) == (median, (lo, hi))
 
 
 def test_a_diverged_episode_ranks_as_the_worst_cost_and_is_never_dropped() -> None:
