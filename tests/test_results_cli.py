@@ -69,6 +69,11 @@ def test_bench_gives_nominal_costs_convergence_and_paired_ratios(tmp_path: Path)
         assert row["converged"] is True, (method, row["status"])
     assert rows["ilqg"]["nominal_cost"] == pytest.approx(rows["tpfc-active"]["nominal_cost"], rel=1e-6)
     assert rows["nmpc"]["replan_mean_s"] > 0 and rows["tpfc-active"]["replan_mean_s"] is None
+    active, nmpc = rows["tpfc-active"], rows["nmpc"]  # no replans: the feedback alone; NMPC: its solves
+    assert active["online_per_step_replans_s"] == active["feedback_per_step_s"] > 0
+    assert nmpc["online_per_step_replans_s"] > nmpc["feedback_per_step_s"] > 0
+    ratio = nmpc["online_per_step_replans_s"] / active["online_per_step_replans_s"]
+    assert active["nmpc_over_online_replans"] == pytest.approx(ratio)
     for method in ("tpfc-active", "ilqg"):
         lo, hi = rows[method]["median_ratio_ci"]
         assert lo <= rows[method]["median_ratio"] <= hi
