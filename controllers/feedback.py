@@ -43,9 +43,13 @@ class AffineFeedback:
 
     def act(self, t: int, X: np.ndarray) -> np.ndarray:
         """ū_t + K_t (x − x̄_t) for each episode's own nominal, clipped to the control bounds."""
-        dx = X - self._x[:, t]
+        return self._control(t, X - self._x[:, t])
+
+    def _control(self, t: int, dx: np.ndarray) -> np.ndarray:
+        """The law for the deviations dx (M, n) from the nominals at t (min/max: a third of
+        np.clip's per-call overhead on a single vehicle's step, the same result)."""
         u = self._u[:, t] + np.einsum("mij,mj->mi", self._K[:, t], dx)
-        return self.problem.clip(u)
+        return np.minimum(np.maximum(u, self.problem.u_lower), self.problem.u_upper)
 
     def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray | None:
         """No replanning rule: None."""

@@ -21,8 +21,10 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, replace
 from functools import partial
 
+import casadi as ca
 import numpy as np
 
+from tpfc.controllers.batched import batched
 from tpfc.controllers.feedback import AffineFeedback
 from tpfc.controllers.gains import GainComputer, Gains
 from tpfc.controllers.online import OnlineSolves, OwnPlanner
@@ -80,6 +82,8 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
         self._gains: Gains | None = None
         self._exact: dict[int, tuple[Plan, np.ndarray]] = {}
         self._solves = OnlineSolves()
+        x = ca.SX.sym("x", problem.model.nx)  # l(x): the stage cost with its control terms simplified away
+        self._state_costs = batched(ca.Function("l", [x], [problem.stage(x, ca.DM.zeros(problem.model.nu))]))
 
     @abstractmethod
     def expansion(self, plan: Plan) -> Gains:
@@ -125,8 +129,9 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
         self._exact = {k: v for k, v in self._exact.items() if v[0] is self.nominal}
         self._solves = OnlineSolves(M)
         self._last_replan = np.full(M, -self.rule.min_interval)
-        nominal_cost = self._state_costs(self.nominal.x[: self.problem.N])
+        nominal_cost = self._state_costs(self.nominal.x[: self.problem.N])[0][:, 0]
         self._state_cost = np.repeat(nominal_cost[None], M, axis=0)  # l(x̄_t) per episode, (M, N)
+        self._cost_scale = max(abs(self.nominal.cost), 1e-12)
 
     def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray:
         """max(|Ĵ_t(x) − J̄_t|, l(x) − l(x̄_t)) / J̄_0 per episode.
@@ -134,15 +139,14 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
         The second term is the measured excess of the state cost over the nominal's: a state that
         has slid into a barrier or a steering limit, whose exponential growth the quadratic
         expansion of the cost-to-go cannot see, triggers a replan as well."""
-        dx = X - self._x[:, t]
-        pred_delta = np.einsum("mi,mi->m", self._G[:, t], dx)
-        pred_delta += 0.5 * np.einsum("mi,mij,mj->m", dx, self._P[:, t], dx)
-        excess = self._state_costs(X) - self._state_cost[:, t]
-        return np.maximum(np.abs(pred_delta), excess) / max(abs(self.nominal.cost), 1e-12)
+        return self._fraction(t, X, X - self._x[:, t])
 
-    def _state_costs(self, X: np.ndarray) -> np.ndarray:
-        """l(x), the state part of the stage cost, for states (M, n)."""
-        return self.problem.stage_costs(X, np.zeros((len(X), self.problem.model.nu)))
+    def _fraction(self, t: int, X: np.ndarray, dx: np.ndarray) -> np.ndarray:
+        """The cost fraction of states X at deviations dx from their nominals."""
+        quad = self._P[:, t] @ dx[:, :, None]
+        pred_delta = (dx[:, None, :] @ (0.5 * quad + self._G[:, t, :, None]))[:, 0, 0]
+        excess = self._state_costs(X)[0][:, 0] - self._state_cost[:, t]
+        return np.maximum(np.abs(pred_delta), excess) / self._cost_scale
 
     def _resolve(self, i: int, t: int, x: np.ndarray) -> Replanned:
         """Episode i's tail problem from the measured state, warm from its nominal re-predicted to
@@ -158,20 +162,22 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
         plan, g = done.plan, done.expansion
         self._plans[i] = plan
         self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], done.K[t:]
-        self._state_cost[i, t:] = self._state_costs(plan.x[t : self.problem.N])
+        self._state_cost[i, t:] = self._state_costs(plan.x[t : self.problem.N])[0][:, 0]
         self._G[i, t:], self._P[i, t:] = g.G[t:], g.P[t:]
 
     def act(self, t: int, X: np.ndarray) -> np.ndarray:
-        """Replan the episodes whose cost fraction is past the threshold, then the feedback law."""
-        rule = self.rule
+        """Replan the (finite) episodes whose cost fraction is past the threshold, then the feedback law."""
+        rule, dx = self.rule, X - self._x[:, t]
         if t > 0 and rule.threshold > 0:
-            finite = np.all(np.isfinite(X), axis=1)
-            fraction = self.cost_fraction(t, X)
-            rested = t - self._last_replan >= rule.min_interval
-            for i in np.flatnonzero(finite & rested & (fraction > rule.threshold)):
-                self._replan(int(i), t, X[i])
+            due = self._fraction(t, X, dx) > rule.threshold
+            due &= t - self._last_replan >= rule.min_interval
+            replanned = [int(i) for i in np.flatnonzero(due) if np.isfinite(X[i]).all()]
+            for i in replanned:
+                self._replan(i, t, X[i])
                 self._last_replan[i] = t
-        return super().act(t, X)
+            if replanned:  # their nominals now start at the measured states
+                dx = X - self._x[:, t]
+        return self._control(t, dx)
 
     def stats(self) -> PolicyStats:
         """A replan is a successful re-solve; the failed ones are counted apart."""
