@@ -198,7 +198,7 @@ def cmd_control(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
-    from tpfc.app.experiments.analysis import print_report, report
+    from tpfc.app.experiments.analysis import Selection, print_report, report
     from tpfc.app.experiments.sweep import parse_grid, stored_name, sweep
     from tpfc.app.report.figures import write_figures
     from tpfc.app.scenarios import load_scenario
@@ -220,6 +220,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
             args.cluster,
             progress,
             not args.no_replan,
+            args.noise,
         )
     except KeyboardInterrupt:
         from tpfc.app.experiments.store import Store
@@ -232,12 +233,13 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     print(
         f"{sc.name}: {store.count()} episodes in {args.store} ({time.perf_counter() - start:.1f} s this run)"
     )
-    rep = report(store, sc.name, methods, not args.no_replan)
+    selection = Selection(grid, args.seed, args.runs)
+    rep = report(store, sc.name, methods, not args.no_replan, selection)
     print_report(rep)
     _write_json(args.json, _with_null_count(rep | {"seed": args.seed, "runs": args.runs, "eps_grid": grid}))
     if args.plots:
         labels = [stored_name(m, not args.no_replan) for m in methods]
-        for path in write_figures(store, sc, args.plots, labels):
+        for path in write_figures(store, sc, args.plots, labels, selection):
             print(f"wrote {path}")
     store.close()
 
@@ -359,6 +361,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--cluster", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
     s.add_argument("--plots", type=Path, help="directory for the figures (PNG and PDF)")
     s.add_argument("--json", type=Path, help="write the table and the fingerprint's slopes here")
+    s.add_argument(
+        "--noise",
+        choices=("antithetic", "independent"),  # experiments.sweep.NOISES, without importing it here
+        default="antithetic",
+        help="antithetic: episodes 2k, 2k+1 draw ω and −ω (the mean gaps lose their odd terms; "
+        "--runs even); independent: a stream per episode, as mc (default: %(default)s)",
+    )
     _no_replan_option(s)
     s.set_defaults(func=cmd_sweep)
 

@@ -43,6 +43,16 @@ def test_an_episode_sees_the_same_noise_whatever_batch_it_runs_in() -> None:
     np.testing.assert_array_equal(episode_noise(3, 4, 5, 2), episode_noise(3, 4, 5, 2))
 
 
+def test_antithetic_episodes_come_in_mirrored_pairs_of_standard_normal_draws() -> None:
+    pairs = [episode_noise(3, e, 400, 3, antithetic=True) for e in range(6)]
+    for k in range(3):
+        np.testing.assert_array_equal(pairs[2 * k + 1], -pairs[2 * k])
+    np.testing.assert_array_equal(pairs[0], episode_noise(3, 0, 400, 3))
+    assert not np.allclose(pairs[2], pairs[0]) and not np.allclose(pairs[2], episode_noise(3, 2, 400, 3))
+    draws = np.concatenate(pairs[0::2]).ravel()
+    assert abs(draws.mean()) < 0.05 and draws.std() == pytest.approx(1.0, abs=0.05)
+
+
 @pytest.mark.parametrize("name", ["car-paper", "trailers-paper", "quadrotor"])
 def test_without_noise_the_closed_loop_is_the_nominal(name: str) -> None:
     policy = fresh(name)

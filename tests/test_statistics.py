@@ -131,3 +131,34 @@ def test_json_of_infinite_and_nan_statistics_is_strict(tmp_path) -> None:
     assert nulled == count_nulls(loaded) >= 4  # each null is a non-finite value, and counted
     with pytest.raises(ValueError, match="Infinity"):
         strict_load(json.dumps({"x": float("inf")}))
+
+
+def test_grouped_bootstrap_resamples_pairs_so_duplicates_add_no_false_precision() -> None:
+    costs = np.random.default_rng(2).lognormal(size=150)
+    twice, pairs = np.repeat(costs, 2), np.repeat(np.arange(150), 2)
+    width = lambda ci: ci[1] - ci[0]  # noqa: E731
+    alone = median_ci(costs, seed=3)[1]
+    grouped = median_ci(twice, seed=3, groups=pairs)[1]
+    naive = median_ci(twice, seed=3)[1]
+    # each pair is one draw: resampling pairs gives the single-draw interval, resampling episodes
+    # pretends 300 draws and shrinks it by about √2
+    assert width(grouped) == pytest.approx(width(alone), rel=0.15)
+    assert width(naive) < 0.85 * width(grouped)
+    ratio, ci = paired_ratio(twice, twice * 1.1, groups=pairs)
+    assert ratio == pytest.approx(1 / 1.1) and ci[0] == pytest.approx(ci[1])
+
+
+def test_an_antithetic_slope_is_tight_and_a_pair_missing_its_mirror_is_left_out() -> None:
+    eps = np.array([0.02, 0.04, 0.06, 0.08, 0.1])
+    K = 40
+    z = np.repeat(np.random.default_rng(5).standard_normal(K // 2), 2) * np.tile([1.0, -1.0], K // 2)
+    # a mean gap of ε⁴ under an odd ε³ term ten times its size at ε = 0.1: mirrored pairs cancel it
+    d = eps[:, None] ** 4 + 10 * eps[:, None] ** 3 * z[None]
+    clean = np.ones((len(eps), K), dtype=bool)
+    clean[-1, 3] = False  # the mirror of episode 2 is lost at the last ε: episode 2 leaves with it
+    pairs = np.arange(K) // 2
+    fit = gap_slopes(eps, {"m": d}, clean, groups=pairs)["m"]
+    assert fit.slope == pytest.approx(4.0, abs=1e-6) and fit.ci[1] - fit.ci[0] < 1e-6
+    assert fit.clean.tolist() == [K, K, K, K, K - 2]
+    loose = gap_slopes(eps, {"m": d}, clean)["m"]  # the same episodes taken one by one
+    assert loose.ci[1] - loose.ci[0] > 0.5

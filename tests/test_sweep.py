@@ -86,7 +86,7 @@ def test_the_same_seed_gives_the_same_sweep_table_and_a_resume_runs_nothing(tmp_
 
 def test_a_dask_cluster_gives_the_same_episodes_as_local_workers(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
-    args = ("quadrotor", ["tpfc-active"], [0.05], 5)
+    args = ("quadrotor", ["tpfc-active"], [0.05], 6)
     local = sweep(*args, tmp_path / "local.sqlite", workers=1, progress=False)
     with distributed.LocalCluster(
         n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
@@ -115,7 +115,7 @@ def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None
     from tpfc.app.scenarios import load_scenario
 
     store = sweep(
-        "quadrotor", ["tpfc", "nmpc"], [0.0, 0.05, 0.1], 3, tmp_path / "f.sqlite", workers=2, progress=False
+        "quadrotor", ["tpfc", "nmpc"], [0.0, 0.05, 0.1], 4, tmp_path / "f.sqlite", workers=2, progress=False
     )
     paths = write_figures(store, load_scenario("quadrotor"), tmp_path / "figs")
     names = {p.name for p in paths}
@@ -124,9 +124,9 @@ def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None
     assert all(p.stat().st_size > 1000 for p in paths)
     fit = fingerprint(store, "quadrotor", ["tpfc", "nmpc"])["tpfc"]
     assert list(fit.eps) == [0.05, 0.1] and np.all(fit.gap >= 0) and np.isfinite(fit.slope)
-    assert fit.clean.tolist() == [3, 3] and fit.ci[0] <= fit.ci[1]
+    assert fit.clean.tolist() == [4, 4] and fit.ci[0] <= fit.ci[1]
     rows = table(store, "quadrotor", ["tpfc", "nmpc"])
-    assert all(r["paired_runs"] == 3 and r["median_ratio_ci"][0] <= r["median_ratio"] for r in rows[:3])
+    assert all(r["paired_runs"] == 4 and r["median_ratio_ci"][0] <= r["median_ratio"] for r in rows[:3])
 
 
 def test_a_no_replan_sweep_is_stored_apart_and_shares_nmpcs_episodes(tmp_path: Path) -> None:
@@ -154,3 +154,53 @@ def test_a_store_refuses_episodes_of_an_edited_scenario(tmp_path: Path) -> None:
     edited.write_text(text.replace("threshold = 0.1", "threshold = 0.2"))
     with pytest.raises(ValueError, match="another version of scenario 'quadrotor'"):
         sweep(str(edited), ["tpfc"], [0.0], 2, tmp_path / "e.sqlite", workers=1, progress=False)
+
+
+def test_a_store_holds_one_noise_scheme_and_antithetic_runs_come_in_pairs(tmp_path: Path) -> None:
+    path = tmp_path / "a.sqlite"
+    with pytest.raises(ValueError, match="even number"):
+        sweep("quadrotor", ["tpfc"], [0.05], 3, path, workers=1, progress=False)
+    store = sweep("quadrotor", ["tpfc"], [0.05], 4, path, workers=1, progress=False)
+    assert store.noise() == "antithetic"
+    x = store.trajectories("quadrotor", "tpfc", 0.05)[:, 1]
+    # the first step is the same F(x0, ū0) plus the noise: mirrored within each pair
+    np.testing.assert_allclose(x[0] + x[1], x[2] + x[3], rtol=0, atol=1e-12)
+    assert np.abs(x[0] - x[1]).max() > 1e-3 and np.abs(x[0] - x[2]).max() > 1e-3
+    with pytest.raises(ValueError, match="antithetic noise, not independent"):
+        sweep("quadrotor", ["tpfc"], [0.05], 4, path, workers=1, progress=False, noise="independent")
+    alone = sweep(
+        "quadrotor",
+        ["tpfc"],
+        [0.05],
+        3,
+        tmp_path / "i.sqlite",
+        workers=1,
+        progress=False,
+        noise="independent",
+    )
+    assert alone.noise() == "independent" and alone.count() == 3
+
+
+def test_a_report_reads_only_the_sweep_asked_for(tmp_path: Path) -> None:
+    from tpfc.app.experiments.analysis import Selection, report
+
+    methods = ["tpfc", "nmpc"]
+    store = sweep("quadrotor", methods, [0.04, 0.08], 4, tmp_path / "r.sqlite", workers=2, progress=False)
+    rep = report(store, "quadrotor", methods, selection=Selection([0.08], 0, 2))
+    assert [(r["method"], r["eps"], r["runs"]) for r in rep["table"]] == [(m, 0.08, 2) for m in methods]
+    assert rep["noise"] == "antithetic" and rep["table"][0]["paired_runs"] == 2
+    everything = report(store, "quadrotor", methods)
+    assert len(everything["table"]) == 4 and list(everything["slopes"]["tpfc"]["clean_episodes"]) == [4, 4]
+
+
+@pytest.mark.slow
+def test_the_quadrotor_fingerprint_separates_t_pfc_from_t_lqr_and_ilqg_at_40_runs(tmp_path: Path) -> None:
+    """Issue 10's criterion: `tpfc sweep quadrotor --methods tpfc-active,tlqr,ilqg,nmpc --eps
+    0.02:0.1:0.02 --runs 40 --no-replan` — T-PFC's slope interval lies above T-LQR's and iLQG's."""
+    from tpfc.app.experiments.analysis import Selection, report
+
+    methods, grid = ["tpfc-active", "tlqr", "ilqg", "nmpc"], parse_grid("0.02:0.1:0.02")
+    store = sweep("quadrotor", methods, grid, 40, tmp_path / "q.sqlite", progress=False, replan=False)
+    slopes = report(store, "quadrotor", methods, False, Selection(grid, 0, 40))["slopes"]
+    assert slopes["tpfc-active"]["ci"][0] > max(slopes["tlqr"]["ci"][1], slopes["ilqg"]["ci"][1])
+    assert list(slopes["tpfc-active"]["clean_episodes"]) == [40] * 5

@@ -20,12 +20,22 @@ kept it finite, collision-free and not diverged at that ε. Why this statistic:
 The slope is the least-squares slope of log |gap| against log ε over the grid's ε > 0; its
 interval is a percentile bootstrap that resamples the noise streams jointly for all ε and all
 methods (`statistics.gap_slopes`), so it carries the correlation across ε and is paired.
+
+A store of antithetic episodes (`model_plant`; the sweep's default) is read in pairs: an episode
+is clean only with its mirror, and every bootstrap — the medians', the ratios', the slopes' —
+resamples pairs, since the two episodes of a pair are not independent. A `Selection` restricts
+what is read to the sweep that was asked for (its ε grid, seed and runs), whatever else the
+store holds.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 
+from tpfc.app.experiments.model_plant import pair_of
 from tpfc.app.experiments.statistics import Slope, gap_slopes, paired_ratio, summary
 from tpfc.app.experiments.store import Outcomes, Store
 
@@ -33,40 +43,87 @@ REFERENCE = "nmpc"
 PAPER_SLOPE = {"tpfc": 3.0, "tpfc-active": 3.0, "tlqr": 2.0, "ilqg": 2.0}  # O(ε³) against O(ε²)
 
 
-def _paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray]:
-    """The costs of the episodes (seed, episode) both have, in one order."""
+@dataclass(frozen=True)
+class Selection:
+    """Which stored episodes a report reads: its ε grid, seed and first `runs` episodes (None: all)."""
+
+    eps: Sequence[float] | None = None
+    seed: int | None = None
+    runs: int | None = None
+
+    def read(self, store: Store, scenario: str, method: str) -> dict[float, Outcomes]:
+        """The selected episodes of one method, per ε."""
+        out = {}
+        for eps, o in store.outcomes(scenario, method).items():
+            if self.eps is not None and not np.isclose(self.eps, eps, rtol=0, atol=1e-12).any():
+                continue
+            seeds, episodes = (np.array(v) for v in zip(*o.keys, strict=True))
+            keep = np.ones(len(o.keys), dtype=bool)
+            if self.seed is not None:
+                keep &= seeds == self.seed
+            if self.runs is not None:
+                keep &= episodes < self.runs
+            if keep.any():
+                out[eps] = o.take(keep)
+        return out
+
+
+EVERYTHING = Selection()
+
+
+def groups(store: Store, keys: list[tuple[int, int]]) -> np.ndarray | None:
+    """The bootstrap's group of each (seed, episode): its antithetic pair in an antithetic store,
+    None (every episode its own) otherwise."""
+    if store.noise() != "antithetic":
+        return None
+    label: dict[tuple[int, int], int] = {}
+    return np.array([label.setdefault((s, pair_of(e)), len(label)) for s, e in keys], dtype=int)
+
+
+def _paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
+    """The costs of the episodes (seed, episode) both have, in one order, and their keys."""
     where = {k: i for i, k in enumerate(b.keys)}
     ia = np.array([i for i, k in enumerate(a.keys) if k in where], dtype=int)
     ib = np.array([where[a.keys[i]] for i in ia], dtype=int)
-    return a.cost[ia], b.cost[ib]
+    return a.cost[ia], b.cost[ib], [a.keys[i] for i in ia]
 
 
-def table(store: Store, scenario: str, methods: list[str], reference: str = REFERENCE) -> list[dict]:
+def table(
+    store: Store,
+    scenario: str,
+    methods: list[str],
+    reference: str = REFERENCE,
+    selection: Selection = EVERYTHING,
+) -> list[dict]:
     """Per (method, ε) in stored order: the `mc` statistics, and the paired ratio of medians
     against the reference when it is among `methods`."""
-    ref = store.outcomes(scenario, reference) if reference in methods else {}
+    ref = selection.read(store, scenario, reference) if reference in methods else {}
     rows = []
     for method in methods:
-        for eps, o in sorted(store.outcomes(scenario, method).items()):
+        for eps, o in sorted(selection.read(store, scenario, method).items()):
             row: dict = {"method": method, "eps": eps}
-            row |= summary(o.cost, o.collided, o.reached, o.diverged, o.replans)
+            row |= summary(o.cost, o.collided, o.reached, o.diverged, o.replans, groups(store, o.keys))
             if method != reference and eps in ref:
-                mine, theirs = _paired(o, ref[eps])
+                mine, theirs, keys = _paired(o, ref[eps])
                 if mine.size:
-                    ratio, ci = paired_ratio(mine, theirs)
+                    ratio, ci = paired_ratio(mine, theirs, groups=groups(store, keys))
                     row |= {"median_ratio": ratio, "median_ratio_ci": list(ci), "paired_runs": int(mine.size)}
             rows.append(row)
     return rows
 
 
 def fingerprint(
-    store: Store, scenario: str, methods: list[str], reference: str = REFERENCE
+    store: Store,
+    scenario: str,
+    methods: list[str],
+    reference: str = REFERENCE,
+    selection: Selection = EVERYTHING,
 ) -> dict[str, Slope]:
     """Per method other than the reference, the slope of |mean paired J − J_ref| on the clean
     episodes against ε (module docstring); {} when the reference is not among `methods`."""
     if reference not in methods:
         return {}
-    data = {m: store.outcomes(scenario, m) for m in methods}
+    data = {m: selection.read(store, scenario, m) for m in methods}
     grid = sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
     if not grid:
         return {}
@@ -85,7 +142,7 @@ def fingerprint(
         costs[method], clean = cost, clean & kept
     with np.errstate(invalid="ignore"):
         diffs = {m: costs[m] - costs[reference] for m in methods if m != reference}
-    return gap_slopes(grid, diffs, clean)
+    return gap_slopes(grid, diffs, clean, groups=groups(store, streams))
 
 
 STATISTIC = (
@@ -94,11 +151,14 @@ STATISTIC = (
     "Wilson 95 % intervals, and the ratio of medians to NMPC's on the paired episodes with its paired "
     "bootstrap interval; slopes: least-squares log-log slope of |mean paired J − J_NMPC| over the "
     "episodes every method kept finite and collision-free, with a 95 % bootstrap interval over "
-    "episodes, resampled jointly across ε and methods"
+    "episodes, resampled jointly across ε and methods; with antithetic noise an episode counts only "
+    "with its mirror and every bootstrap resamples the pairs"
 )
 
 
-def report(store: Store, scenario: str, methods: list[str], replan: bool = True) -> dict:
+def report(
+    store: Store, scenario: str, methods: list[str], replan: bool = True, selection: Selection = EVERYTHING
+) -> dict:
     """The `sweep --json` payload: the table and the slopes under the methods' own names, with
     `replan` saying which of the stored episodes they are (`sweep.stored_name`)."""
     from tpfc.app.experiments.sweep import stored_name
@@ -106,7 +166,7 @@ def report(store: Store, scenario: str, methods: list[str], replan: bool = True)
     names = {stored_name(m, replan): m for m in methods}
     labels = list(names)
     reference = stored_name(REFERENCE, replan)
-    rows = [r | {"method": names[r["method"]]} for r in table(store, scenario, labels, reference)]
+    rows = [r | {"method": names[r["method"]]} for r in table(store, scenario, labels, reference, selection)]
     slopes = {
         names[label]: {
             "slope": fit.slope,
@@ -115,12 +175,13 @@ def report(store: Store, scenario: str, methods: list[str], replan: bool = True)
             "gap": fit.gap,
             "clean_episodes": fit.clean.astype(int),
         }
-        for label, fit in fingerprint(store, scenario, labels, reference).items()
+        for label, fit in fingerprint(store, scenario, labels, reference, selection).items()
     }
     claim = {m: PAPER_SLOPE.get(m) for m in slopes}
     return {
         "scenario": scenario,
         "replan": replan,
+        "noise": store.noise() or "independent",
         "reference": REFERENCE,
         "statistic": STATISTIC,
         "table": rows,

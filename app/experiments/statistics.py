@@ -9,6 +9,9 @@ too many were lost to bound it). Rates come with **Wilson score intervals**, whi
 [0, 1] and are not degenerate at 0 of n. Means are offered as a finite-only mean and a 10 %
 trimmed mean, each saying how many episodes it leaves out. Methods run on common random numbers
 are compared **paired**: a ratio of medians whose bootstrap resamples the same episodes for both.
+Episodes that are not independent of each other — a sweep's antithetic pairs, whose noise draws
+are ω and −ω — are resampled as **groups** (`groups`: a label per episode), so an interval
+carries their correlation.
 
 Every bootstrap is seeded, so the same episodes always give the same intervals.
 """
@@ -27,6 +30,7 @@ SEED = 0
 TRIM = 0.1  # the trimmed mean drops this fraction of episodes at each end
 
 Interval = tuple[float, float]
+Groups = np.ndarray | Sequence[int] | None  # a label per episode: episodes resampled together
 
 
 def ranked(costs: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -55,17 +59,55 @@ def resample_indices(n: int, resamples: int = RESAMPLES, seed: int = SEED) -> np
     return np.random.default_rng(seed).integers(0, n, size=(resamples, n))
 
 
+def group_labels(episodes: int, groups: Groups = None) -> tuple[np.ndarray, int]:
+    """Each episode's group as 0..G−1 (every episode its own group without `groups`), and G."""
+    if groups is None:
+        return np.arange(episodes), episodes
+    _, label = np.unique(np.asarray(groups, dtype=int), return_inverse=True)
+    if label.size != episodes:
+        raise ValueError(f"groups label {label.size} episodes, the costs are {episodes}")
+    return label, int(label.max()) + 1 if label.size else 0
+
+
+def bootstrap_weights(
+    episodes: int, resamples: int = RESAMPLES, seed: int = SEED, groups: Groups = None
+) -> np.ndarray:
+    """How often each episode is drawn in each resample: counts (resamples, episodes).
+
+    With `groups` (a label per episode), the resample draws whole groups with replacement and an
+    episode counts as often as its group is drawn."""
+    label, count = group_labels(episodes, groups)
+    idx = resample_indices(count, resamples, seed)
+    drawn = np.zeros((resamples, count))
+    np.add.at(drawn, (np.arange(resamples)[:, None], idx), 1.0)
+    return drawn[:, label]
+
+
+def weighted_medians(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The median of each resample given as integer counts `weights` (R, n) of `values` (n,): the
+    middle order statistic, or the mean of the middle two for an even count (as `np.median`)."""
+    order = np.argsort(values, kind="stable")
+    v, cum = values[order], np.cumsum(weights[:, order], axis=1)
+    total = cum[:, -1]
+    lower = np.argmax(cum >= ((total + 1) // 2)[:, None], axis=1)
+    upper = np.argmax(cum >= (total // 2 + 1)[:, None], axis=1)
+    with np.errstate(invalid="ignore"):
+        out = 0.5 * (v[lower] + v[upper])
+    return np.where(total > 0, out, np.nan)
+
+
 def median_ci(
     costs: Sequence[float] | np.ndarray,
     confidence: float = CONFIDENCE,
     resamples: int = RESAMPLES,
     seed: int = SEED,
+    groups: Groups = None,
 ) -> tuple[float, Interval]:
     """Median cost and its percentile-bootstrap interval, non-finite costs ranking worst."""
     c = ranked(costs)
     if c.size == 0:
         return float("nan"), (float("nan"), float("nan"))
-    boot = np.median(c[resample_indices(c.size, resamples, seed)], axis=1)
+    boot = weighted_medians(c, bootstrap_weights(c.size, resamples, seed, groups))
     return float(np.median(c)), _percentiles(boot, confidence)
 
 
@@ -116,15 +158,16 @@ def paired_ratio(
     confidence: float = CONFIDENCE,
     resamples: int = RESAMPLES,
     seed: int = SEED,
+    groups: Groups = None,
 ) -> tuple[float, Interval]:
     """median(costs) / median(reference) over the same episodes (common noise), with a paired
-    bootstrap interval: each resample draws the same episodes for both."""
+    bootstrap interval: each resample draws the same episodes (or groups) for both."""
     a, b = ranked(costs), ranked(reference)
     if a.shape != b.shape or a.size == 0:
         raise ValueError(f"paired costs need equal, non-empty shapes; got {a.shape} and {b.shape}")
-    idx = resample_indices(a.size, resamples, seed)
+    weights = bootstrap_weights(a.size, resamples, seed, groups)
     with np.errstate(invalid="ignore"):  # ∞/∞ is undefined: such replicates are left out
-        boot = np.median(a[idx], axis=1) / np.median(b[idx], axis=1)
+        boot = weighted_medians(a, weights) / weighted_medians(b, weights)
         value = float(np.median(a) / np.median(b))
     return value, _percentiles(boot, confidence)
 
@@ -164,14 +207,6 @@ class Slope:
     clean: np.ndarray  # episodes used per ε
 
 
-def bootstrap_weights(episodes: int, resamples: int = RESAMPLES, seed: int = SEED) -> np.ndarray:
-    """How often each episode is drawn in each resample: counts (resamples, episodes)."""
-    idx = resample_indices(episodes, resamples, seed)
-    weights = np.zeros((resamples, episodes))
-    np.add.at(weights, (np.arange(resamples)[:, None], idx), 1.0)
-    return weights
-
-
 def gap_slopes(
     eps: Sequence[float] | np.ndarray,
     differences: dict[str, np.ndarray],
@@ -179,17 +214,25 @@ def gap_slopes(
     confidence: float = CONFIDENCE,
     resamples: int = RESAMPLES,
     seed: int = SEED,
+    groups: Groups = None,
 ) -> dict[str, Slope]:
     """Per method, the log-log slope of |mean over clean episodes of its paired difference| against ε.
 
     `differences[method]` is (E, K): J_method − J_reference per noise level and episode, where
-    episode k is the same noise stream at every ε; `clean` (E, K) marks the episodes kept. The
-    bootstrap resamples the K episodes jointly for every ε and every method (the same draws for
-    all), so the intervals carry the correlation across ε and are paired across methods.
+    episode k is the same noise stream at every ε; `clean` (E, K) marks the episodes kept. With
+    `groups`, an episode is kept at an ε only if its whole group is (an antithetic pair enters the
+    mean whole or not at all: half of one would undo the cancellation it is drawn for). The
+    bootstrap resamples the episodes (or groups) jointly for every ε and every method (the same
+    draws for all), so the intervals carry the correlation across ε and are paired across methods.
     """
     e = np.asarray(eps, dtype=float)
-    keep = np.asarray(clean, dtype=float)
-    weights = np.vstack([np.ones(keep.shape[1]), bootstrap_weights(keep.shape[1], resamples, seed)])
+    K = np.shape(clean)[1]
+    label, count = group_labels(K, groups)
+    member = np.zeros((K, count))
+    member[np.arange(K), label] = 1.0
+    lost = (~np.asarray(clean, dtype=bool)).astype(float) @ member  # (E, groups): members not clean
+    keep = (lost[:, label] == 0).astype(float)
+    weights = np.vstack([np.ones(K), bootstrap_weights(K, resamples, seed, groups)])
     counts = weights @ keep.T  # (1 + R, E): episodes used per replicate and ε
     out = {}
     for method, d in differences.items():
@@ -204,10 +247,17 @@ def gap_slopes(
 
 
 def summary(
-    cost: np.ndarray, collided: np.ndarray, reached: np.ndarray, diverged: np.ndarray, replans: np.ndarray
+    cost: np.ndarray,
+    collided: np.ndarray,
+    reached: np.ndarray,
+    diverged: np.ndarray,
+    replans: np.ndarray,
+    groups: Groups = None,
 ) -> dict[str, object]:
-    """The statistics of one batch of episodes under the keys of the `mc` JSON (DESIGN.md)."""
-    median, median_interval = median_ci(cost)
+    """The statistics of one batch of episodes under the keys of the `mc` JSON (DESIGN.md); the
+    median's bootstrap resamples `groups` when given (the Wilson intervals treat episodes as
+    independent)."""
+    median, median_interval = median_ci(cost, groups=groups)
     mean, std, mean_excluded = finite_mean(cost)
     trimmed, trimmed_excluded = trimmed_mean(cost)
     out: dict[str, object] = {

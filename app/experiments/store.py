@@ -21,6 +21,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     PRIMARY KEY (scenario, method, eps, seed, episode)
 );
 CREATE TABLE IF NOT EXISTS scenarios (name TEXT PRIMARY KEY, digest TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS settings (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS nominals (
     scenario TEXT NOT NULL, method TEXT NOT NULL, cost REAL NOT NULL, x BLOB NOT NULL, u BLOB NOT NULL,
     plan_s REAL NOT NULL, PRIMARY KEY (scenario, method)
@@ -64,6 +65,17 @@ class Outcomes:
     reached: np.ndarray
     diverged: np.ndarray
     replans: np.ndarray
+
+    def take(self, keep: np.ndarray) -> Outcomes:
+        """The episodes where `keep` (a mask over them) holds."""
+        return Outcomes(
+            [k for k, kept in zip(self.keys, keep, strict=True) if kept],
+            self.cost[keep],
+            self.collided[keep],
+            self.reached[keep],
+            self.diverged[keep],
+            self.replans[keep],
+        )
 
     @classmethod
     def of(cls, rows: list[tuple]) -> Outcomes:
@@ -113,6 +125,25 @@ class Store:
                 f"{self.path}: holds episodes of another version of scenario {scenario!r} "
                 "(its file or meshes changed); sweep into a new store"
             )
+
+    def claim_noise(self, scheme: str) -> None:
+        """Tie the store to one noise scheme (`model_plant`): its episodes' draws mean one thing.
+        A store written before schemes were recorded holds independent draws."""
+        with self.db:
+            if self.noise() is None:
+                first = "independent" if self.count() > 0 else scheme
+                self.db.execute("INSERT INTO settings VALUES ('noise', ?)", (first,))
+        stored = self.noise()
+        if stored != scheme:
+            raise ValueError(
+                f"{self.path}: holds episodes drawn with {stored} noise, not {scheme}; "
+                f"sweep into a new store or pass --noise {stored}"
+            )
+
+    def noise(self) -> str | None:
+        """The noise scheme of the stored episodes (None: not recorded yet)."""
+        row = self.db.execute("SELECT value FROM settings WHERE key='noise'").fetchone()
+        return None if row is None else str(row[0])
 
     def done(self, scenario: str, method: str, eps: float, seed: int) -> set[int]:
         rows = self.db.execute(

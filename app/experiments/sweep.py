@@ -2,9 +2,14 @@
 
 Work is cut into units (one method, one ε, a few episodes; NMPC one episode a unit, since each
 of its episodes is hundreds of solves). Workers plan once per (scenario, method) and process,
-run their unit on the model plant — every method sees the same noise draws, episode k of seed s
-drawing from stream (s, k) — and return rows; the parent writes each finished unit to the store
-at once. Units already stored are skipped, so a killed sweep resumes where it stopped.
+run their unit on the model plant — every method sees the same noise draws — and return rows; the
+parent writes each finished unit to the store at once. Units already stored are skipped, so a
+killed sweep resumes where it stopped.
+
+The noise is `antithetic` by default: episodes 2k and 2k + 1 of seed s draw ω and −ω from stream
+(s, k) (`model_plant`), which cancels the odd terms of the cost gaps whose mean the fingerprint
+measures; `independent` draws stream (s, k) for episode k, as `tpfc mc` does. A store holds one
+scheme and refuses to be resumed with the other.
 
 With `replan=False` (`--no-replan`) the methods that follow a nominal are stored under
 `METHOD:no-replan`, so one store can hold both kinds of episode; NMPC, which re-solves at every
@@ -34,6 +39,7 @@ from tpfc.app.scenarios import load_scenario
 from tpfc.controllers.policy import Policy
 
 BATCH = 10  # episodes per unit for the vectorised methods (a method that solves every step: 1)
+NOISES = ("antithetic", "independent")
 
 
 @dataclass(frozen=True)
@@ -46,6 +52,7 @@ class Unit:
     seed: int
     episodes: tuple[int, ...]
     replan: bool = True
+    antithetic: bool = False
 
 
 NO_REPLAN = ":no-replan"
@@ -89,6 +96,7 @@ def plan_units(
     runs: int,
     seed: int,
     replan: bool = True,
+    antithetic: bool = False,
 ) -> list[Unit]:
     """The units of the episodes not yet in the store."""
     units = []
@@ -97,7 +105,7 @@ def plan_units(
             todo = sorted(set(range(runs)) - store.done(name, stored_name(method, replan), eps, seed))
             size = 1 if find_method(method).solves_every_step else BATCH
             units += [
-                Unit(scenario, method, eps, seed, tuple(todo[i : i + size]), replan)
+                Unit(scenario, method, eps, seed, tuple(todo[i : i + size]), replan, antithetic)
                 for i in range(0, len(todo), size)
             ]
     return units
@@ -126,7 +134,8 @@ def run_unit(unit: Unit) -> tuple[list[EpisodeRow], NominalRow]:
     sc = load_scenario(unit.scenario)
     with _UNIT_LOCK:
         policy = _policy(unit.scenario, unit.method, unit.replan)
-        batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, unit.eps, unit.seed), unit.episodes)
+        plant = ModelPlant(sc.problem, unit.eps, unit.seed, unit.antithetic)
+        batch = run_episodes(sc.problem, policy, plant, unit.episodes)
     method = stored_name(unit.method, unit.replan)
     rows = [
         EpisodeRow(
@@ -185,16 +194,24 @@ def sweep(
     cluster: str | None = None,
     progress: bool = True,
     replan: bool = True,
+    noise: str = "antithetic",
 ) -> Store:
     """Run every missing episode of the sweep into the store; returns the (open) store."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"--methods: unknown {unknown}; expected some of {', '.join(METHODS)}")
+    if noise not in NOISES:
+        raise ValueError(f"--noise: expected one of {', '.join(NOISES)}; got {noise!r}")
+    antithetic = noise == "antithetic"
+    if runs < 1 or (antithetic and runs % 2):
+        expected = "an even number ≥ 2 (antithetic noise runs mirrored pairs)" if antithetic else "≥ 1"
+        raise ValueError(f"--runs: expected {expected}; got {runs}")
     sc = load_scenario(scenario)
     store = Store(store_path)
     store.claim(sc.name, scenario_digest(sc.path))
+    store.claim_noise(noise)
     name = sc.name
-    units = plan_units(store, scenario, name, methods, grid, runs, seed, replan)
+    units = plan_units(store, scenario, name, methods, grid, runs, seed, replan, antithetic)
     total = sum(len(u.episodes) for u in units)
     source = _cluster(units, cluster) if cluster else _local(units, workers or os.cpu_count() or 1)
     with tqdm(total=total, desc=f"sweep {name}", unit="episode", disable=not progress or total == 0) as bar:

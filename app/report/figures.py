@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tpfc.app.experiments.analysis import fingerprint, table
+from tpfc.app.experiments.analysis import EVERYTHING, Selection, fingerprint, table
 from tpfc.app.experiments.store import Store
 from tpfc.app.report.plots import plot_run
 from tpfc.app.scenarios import Scenario
@@ -59,12 +59,18 @@ def _log_if_wide(ax: plt.Axes, values: np.ndarray) -> None:
         ax.set_yscale("log")
 
 
-def write_figures(store: Store, sc: Scenario, out: Path, methods: list[str] | None = None) -> list[Path]:
+def write_figures(
+    store: Store,
+    sc: Scenario,
+    out: Path,
+    methods: list[str] | None = None,
+    selection: Selection = EVERYTHING,
+) -> list[Path]:
     """Every figure of the module docstring for the scenario's stored sweep of `methods` (default:
-    every stored method); the files written."""
+    every stored method) over the selected episodes; the files written."""
     name, written = sc.name, []
     methods = methods or sorted(store.methods(name))
-    data = _per_method(table(store, name, methods))
+    data = _per_method(table(store, name, methods, selection=selection))
     nominal_cost = {m: nom[0] for m in data if (nom := store.nominal(name, m)) is not None}
 
     fig, (ax, axn) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
@@ -135,7 +141,7 @@ def write_figures(store: Store, sc: Scenario, out: Path, methods: list[str] | No
         )
         written.append(path)
 
-    prints = fingerprint(store, name, methods)
+    prints = fingerprint(store, name, methods, selection=selection)
     if prints:
         fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
         for method, fit in prints.items():
