@@ -204,3 +204,13 @@ def test_the_quadrotor_fingerprint_separates_t_pfc_from_t_lqr_and_ilqg_at_40_run
     slopes = report(store, "quadrotor", methods, False, Selection(grid, 0, 40))["slopes"]
     assert slopes["tpfc-active"]["ci"][0] > max(slopes["tlqr"]["ci"][1], slopes["ilqg"]["ci"][1])
     assert list(slopes["tpfc-active"]["clean_episodes"]) == [40] * 5
+
+
+def test_a_sweep_reports_each_methods_episodes_per_worker_second(tmp_path: Path) -> None:
+    from tpfc.app.experiments.analysis import report
+
+    store = sweep("quadrotor", ["tpfc", "nmpc"], [0.05], 4, tmp_path / "t.sqlite", workers=1, progress=False)
+    speed = report(store, "quadrotor", ["tpfc", "nmpc"])["throughput"]
+    assert speed["tpfc"]["episodes"] == speed["nmpc"]["episodes"] == 4
+    # NMPC solves an NLP every step, T-PFC applies a gain: orders of magnitude apart
+    assert speed["tpfc"]["episodes_per_s"] > 10 * speed["nmpc"]["episodes_per_s"] > 0

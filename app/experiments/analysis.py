@@ -160,7 +160,8 @@ def report(
     store: Store, scenario: str, methods: list[str], replan: bool = True, selection: Selection = EVERYTHING
 ) -> dict:
     """The `sweep --json` payload: the table and the slopes under the methods' own names, with
-    `replan` saying which of the stored episodes they are (`sweep.stored_name`)."""
+    `replan` saying which of the stored episodes they are (`sweep.stored_name`), and each method's
+    throughput: its timed episodes (every one the store holds) per worker-second."""
     from tpfc.app.experiments.sweep import stored_name
 
     names = {stored_name(m, replan): m for m in methods}
@@ -178,6 +179,11 @@ def report(
         for label, fit in fingerprint(store, scenario, labels, reference, selection).items()
     }
     claim = {m: PAPER_SLOPE.get(m) for m in slopes}
+    throughput = {}
+    for label in labels:
+        n, seconds = store.throughput(scenario, label)
+        if n:
+            throughput[names[label]] = {"episodes": n, "worker_s": seconds, "episodes_per_s": n / seconds}
     return {
         "scenario": scenario,
         "replan": replan,
@@ -187,6 +193,7 @@ def report(
         "table": rows,
         "slopes": slopes,
         "paper_claim_slope": claim,
+        "throughput": throughput,
     }
 
 
@@ -211,6 +218,8 @@ def print_report(rep: dict) -> None:
             f"{_ci(r['goal_rate'], r['goal_rate_ci'], '.2f'):>20s} "
             f"{r['diverged_rate']:8.3f} {r['replans_mean']:8.2f}"
         )
+    for method, t in rep["throughput"].items():
+        print(f"{method}: {t['episodes_per_s']:.3g} episodes/s per worker ({t['episodes']} timed episodes)")
     for method, s in rep["slopes"].items():
         clean = ", ".join(str(int(c)) for c in s["clean_episodes"])
         print(

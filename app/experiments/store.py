@@ -22,6 +22,11 @@ CREATE TABLE IF NOT EXISTS episodes (
 );
 CREATE TABLE IF NOT EXISTS scenarios (name TEXT PRIMARY KEY, digest TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS settings (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS units (
+    scenario TEXT NOT NULL, method TEXT NOT NULL, eps REAL NOT NULL, seed INTEGER NOT NULL,
+    first INTEGER NOT NULL, episodes INTEGER NOT NULL, seconds REAL NOT NULL,
+    PRIMARY KEY (scenario, method, eps, seed, first)
+);
 CREATE TABLE IF NOT EXISTS nominals (
     scenario TEXT NOT NULL, method TEXT NOT NULL, cost REAL NOT NULL, x BLOB NOT NULL, u BLOB NOT NULL,
     plan_s REAL NOT NULL, PRIMARY KEY (scenario, method)
@@ -152,12 +157,21 @@ class Store:
         )
         return {r[0] for r in rows}
 
-    def add(self, episodes: list[EpisodeRow], nominal: NominalRow | None = None) -> int:
-        """Write finished episodes (and their nominal) in one transaction; returns rows added."""
+    def add(
+        self, episodes: list[EpisodeRow], nominal: NominalRow | None = None, seconds: float | None = None
+    ) -> int:
+        """Write finished episodes (and their nominal, and the worker's seconds for them: one unit of
+        work) in one transaction; returns rows added."""
         with self.db:
             if nominal is not None:
                 self.db.execute(
                     "INSERT OR IGNORE INTO nominals VALUES (?,?,?,?,?,?)", tuple(vars(nominal).values())
+                )
+            if seconds is not None and episodes:
+                e = episodes[0]
+                self.db.execute(
+                    "INSERT OR IGNORE INTO units VALUES (?,?,?,?,?,?,?)",
+                    (e.scenario, e.method, e.eps, e.seed, e.episode, len(episodes), seconds),
                 )
             before = self.db.total_changes
             self.db.executemany(
@@ -199,6 +213,15 @@ class Store:
             "SELECT cost, x, u FROM nominals WHERE scenario=? AND method=?", (scenario, method)
         ).fetchone()
         return None if row is None else (row[0], unpack(row[1]), unpack(row[2]))
+
+    def throughput(self, scenario: str, method: str) -> tuple[int, float]:
+        """Episodes of one method whose units were timed, and the worker-seconds they took."""
+        n, seconds = self.db.execute(
+            "SELECT COALESCE(SUM(episodes), 0), COALESCE(SUM(seconds), 0) FROM units "
+            "WHERE scenario=? AND method=?",
+            (scenario, method),
+        ).fetchone()
+        return int(n), float(seconds)
 
     def methods(self, scenario: str) -> list[str]:
         return [

@@ -22,6 +22,7 @@ import hashlib
 import multiprocessing
 import os
 import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -128,14 +129,20 @@ def _policy(scenario: str, method: str, replan: bool) -> Policy:
     return _POLICIES[key]
 
 
-def run_unit(unit: Unit) -> tuple[list[EpisodeRow], NominalRow]:
-    """Run one unit of episodes; the result rows are written by the caller."""
+Result = tuple[list[EpisodeRow], NominalRow, float]
+
+
+def run_unit(unit: Unit) -> Result:
+    """Run one unit of episodes; the result rows, the nominal and the seconds the episodes took
+    (not the one-off plan) are written by the caller."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sc = load_scenario(unit.scenario)
     with _UNIT_LOCK:
         policy = _policy(unit.scenario, unit.method, unit.replan)
         plant = ModelPlant(sc.problem, unit.eps, unit.seed, unit.antithetic)
+        start = time.perf_counter()
         batch = run_episodes(sc.problem, policy, plant, unit.episodes)
+        seconds = time.perf_counter() - start
     method = stored_name(unit.method, unit.replan)
     rows = [
         EpisodeRow(
@@ -156,10 +163,10 @@ def run_unit(unit: Unit) -> tuple[list[EpisodeRow], NominalRow]:
     ]
     nom = policy.nominal
     plan_s = policy.stats().plan_time_s
-    return rows, NominalRow(sc.name, method, nom.cost, pack(nom.x), pack(nom.u), plan_s)
+    return rows, NominalRow(sc.name, method, nom.cost, pack(nom.x), pack(nom.u), plan_s), seconds
 
 
-def _local(units: list[Unit], workers: int) -> Iterator[tuple[list[EpisodeRow], NominalRow]]:
+def _local(units: list[Unit], workers: int) -> Iterator[Result]:
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         pending: set[Future] = {pool.submit(run_unit, u) for u in units}
@@ -174,7 +181,7 @@ def _local(units: list[Unit], workers: int) -> Iterator[tuple[list[EpisodeRow], 
             pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _cluster(units: list[Unit], address: str) -> Iterator[tuple[list[EpisodeRow], NominalRow]]:
+def _cluster(units: list[Unit], address: str) -> Iterator[Result]:
     from distributed import Client, as_completed
 
     with Client(address) as client:
@@ -216,6 +223,6 @@ def sweep(
     source = _cluster(units, cluster) if cluster else _local(units, workers or os.cpu_count() or 1)
     with tqdm(total=total, desc=f"sweep {name}", unit="episode", disable=not progress or total == 0) as bar:
         if units:
-            for rows, nominal in source:
-                bar.update(store.add(rows, nominal))
+            for rows, nominal, seconds in source:
+                bar.update(store.add(rows, nominal, seconds))
     return store
