@@ -7,8 +7,15 @@
 
 `paper` uses these as written. `active-set` gives feedback only to controls whose bound is not
 active on the nominal, which is the exact derivative of the constrained optimal policy, and
-carries the matching P = Q_xx + Q_xu K + Kᵀ Q_ux + Kᵀ Q_uu K. All derivatives come from CasADi,
-mapped over the horizon; the recursion itself is a short loop over small dense matrices.
+carries the matching P = Q_xx + Q_xu K + Kᵀ Q_ux + Kᵀ Q_uu K. One backward step — the node's
+derivatives from CasADi and the recursion on them — is a single SX function, accumulated over the
+nodes N−1 … t0 (`mapaccum`, in reverse): a replan's gains run no Python per node, and of the nodes
+before t0, which the gains never use, at most a quarter of the horizon is evaluated (the compiled
+lengths are the horizon's quarters, padded with the nodes below t0 and their results dropped).
+The step feeds back the controls of a 0/1 mask `f` by solving `(D Q_uu D + I − D) k = D Q_ux`,
+`D = diag(f)`: the free block's system padded with identity rows, so that one compiled step serves
+both variants and every active set. S_t's eigenvalues (its definiteness) are taken afterwards, in
+one batched call per active set.
 
 The recursion is the expansion of the optimal cost-to-go about an *optimum*: gains are computed
 only about a plan solved to `Solve_Succeeded` (an acceptable-level stop leaves the first-order
@@ -34,6 +41,7 @@ from tpfc.controllers.problem import Problem
 
 Variant = Literal["paper", "active-set"]
 VARIANTS: tuple[Variant, ...] = ("paper", "active-set")
+LENGTHS = 4  # the recursion is compiled for this many tail lengths, N/4 … N (each ~1.5 ms to build)
 ACTIVE_TOL = 1e-4  # a control within this fraction of its range from a bound may be active (an interior
 # point iterate stops ~1e-7 inside a strongly active bound, ~1e-3 or more outside an inactive one)
 
@@ -76,33 +84,42 @@ class GainComputer:
     def __init__(self, problem: Problem) -> None:
         self.problem = problem
         N, n, m = problem.N, problem.model.nx, problem.model.nu
-        x, u, lam = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("lam", n)
+        x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
         F = problem.F(x, u)
         ell = problem.stage(x, u)
-        first = ca.Function(
-            "first",
-            [x, u],
-            [
-                ca.jacobian(F, x),
-                ca.jacobian(F, u),
-                ca.gradient(ell, x),
-                ca.hessian(ell, x)[0],
-                ca.jacobian(ca.gradient(ell, u), x),
-                ca.hessian(ell, u)[0],
-                ca.gradient(ell, u),
-            ],
-        )
-        lf = ca.dot(lam, F)
-        second = ca.Function(
-            "second",
-            [x, u, lam],
-            [ca.hessian(lf, x)[0], ca.jacobian(ca.gradient(lf, u), x), ca.hessian(lf, u)[0]],
-        )
+        A, B = ca.jacobian(F, x), ca.jacobian(F, u)
+        Lx, Lxx, Luu = ca.gradient(ell, x), ca.hessian(ell, x)[0], ca.hessian(ell, u)[0]
+        Lux = ca.jacobian(ca.gradient(ell, u), x)
+        self._first = ca.Function("first", [x, u], [A, B, Lx, Lxx, Lux, Luu, ca.gradient(ell, u)]).map(N)
         term = problem.terminal(x)
-        self._first = first.map(N)
-        self._second = second.map(N)
         self.terminal_derivatives = ca.Function("term_d", [x], [ca.gradient(term, x), ca.hessian(term, x)[0]])
+        self._step = self._backward_step(x, u, F, A, B, (Lx, Lxx, Lux, Luu))
+        lengths = {-(-N * j // LENGTHS) for j in range(1, LENGTHS + 1)}
+        self._tails = {k: self._step.mapaccum("backward", k, 2) for k in lengths}
         self._shape = (N, n, m)
+
+    @staticmethod
+    def _backward_step(
+        x: ca.SX, u: ca.SX, F: ca.SX, A: ca.SX, B: ca.SX, stage: tuple[ca.SX, ...]
+    ) -> ca.Function:
+        """(G_{t+1}, P_{t+1}, x_t, u_t, fed mask) -> (G_t, P_t, K_t, Q_uu,t): Proposition 1 at one node."""
+        n, m = x.shape[0], u.shape[0]
+        G1, P1, fed = ca.SX.sym("G1", n), ca.SX.sym("P1", n, n), ca.SX.sym("fed", m)
+        Lx, Lxx, Lux, Luu = stage
+        lf = ca.dot(G1, F)  # Σ_i G_{t+1,i} F_i: its Hessians are the second-order dynamics terms
+        PA, PB = P1 @ A, P1 @ B
+        Qxx = Lxx + A.T @ PA + ca.hessian(lf, x)[0]
+        Qux = Lux + B.T @ PA + ca.jacobian(ca.gradient(lf, u), x)
+        Quu = Luu + B.T @ PB + ca.hessian(lf, u)[0]
+        D = ca.diag(fed)
+        K = -(D @ ca.solve(D @ Quu @ D + ca.diag(1 - fed), D @ Qux))  # rows of held controls exactly 0
+        P = Qxx + Qux.T @ K + K.T @ Qux + K.T @ Quu @ K
+        return ca.Function("backward_step", [G1, P1, x, u, fed], [Lx + A.T @ G1, 0.5 * (P + P.T), K, Quu])
+
+    def _recursion(self, nodes: int) -> tuple[int, ca.Function]:
+        """The shortest compiled recursion over at least `nodes` nodes, and its length."""
+        length = min(k for k in self._tails if k >= nodes)
+        return length, self._tails[length]
 
     @staticmethod
     def _blocks(stacked: ca.DM, rows: int, N: int) -> np.ndarray:
@@ -134,36 +151,26 @@ class GainComputer:
         x, u, t0 = plan.x, plan.u, plan.t0
         pb = self.problem
         N, n, m = self._shape
-        A, B, Lx, Lxx, Lux, Luu, _ = self.expand(x, u)
-        Lx = Lx[:, :, 0]
-        gN, PN = (np.asarray(o) for o in self.terminal_derivatives(x[N]))
-        G = np.zeros((N + 1, n))
-        G[N] = gN.ravel()
-        for t in range(N - 1, t0 - 1, -1):
-            G[t] = Lx[t] + G[t + 1] @ A[t]
-        Fxx, Fux, Fuu = (
-            self._blocks(o, r, N) for o, r in zip(self._second(x[:N].T, u.T, G[1:].T), (n, m, m), strict=True)
-        )
         active = self.active_bounds(plan)
-        K = np.zeros((N, m, n))
-        P = np.zeros((N + 1, n, n))
-        P[N] = PN
-        min_eig = np.full(N, np.nan)
         fed = ~active if variant == "active-set" else np.ones_like(active)
-        for t in range(N - 1, t0 - 1, -1):
-            PA, PB = P[t + 1] @ A[t], P[t + 1] @ B[t]
-            Qxx = Lxx[t] + A[t].T @ PA + Fxx[t]
-            Qux = Lux[t] + B[t].T @ PA + Fux[t]
-            Quu = Luu[t] + B[t].T @ PB + Fuu[t]
-            free = fed[t]
-            if free.any():
-                S = Quu[free][:, free]
-                eig, V = np.linalg.eigh(0.5 * (S + S.T))  # S⁻¹ and its definiteness in one factorisation
-                min_eig[t] = eig[0]
-                K[t, free] = -(V / eig) @ (V.T @ Qux[free])
-            Kt = K[t]
-            Pt = Qxx + Qux.T @ Kt + Kt.T @ Qux + Kt.T @ Quu @ Kt
-            P[t] = 0.5 * (Pt + Pt.T)
+        gN, PN = (np.asarray(o) for o in self.terminal_derivatives(x[N]))
+        tail, (length, recursion) = N - t0, self._recursion(N - t0)
+        run = slice(N - 1, N - 1 - length if length < N else None, -1)  # N−1 … t0 and padding below
+        G_out, P_out, K_out, Quu_out = recursion(gN, PN, x[run].T, u[run].T, fed[run].T.astype(float))
+        back = slice(N - 1, t0 - 1 if t0 > 0 else None, -1)  # nodes N−1 … t0, the order of the recursion
+        G, P, K = np.zeros((N + 1, n)), np.zeros((N + 1, n, n)), np.zeros((N, m, n))
+        G[N], P[N] = gN.ravel(), PN
+        G[back] = np.asarray(G_out)[:, :tail].T
+        P[back] = self._blocks(P_out, n, length)[:tail]
+        K[back] = self._blocks(K_out, m, length)[:tail]
+        min_eig = np.full(N, np.nan)
+        Quu = np.zeros((N, m, m))
+        Quu[back] = self._blocks(Quu_out, m, length)[:tail]
+        for pattern in np.unique(fed[t0:], axis=0):  # S_t = Q_uu on the fed controls, per active set
+            nodes = t0 + np.flatnonzero((fed[t0:] == pattern).all(axis=1))
+            if pattern.any():
+                S = Quu[nodes][:, pattern][:, :, pattern]
+                min_eig[nodes] = np.linalg.eigvalsh(0.5 * (S + S.transpose(0, 2, 1)))[:, 0]
         stage = pb.stage_costs(x[:N], u)
         stage[:t0] = 0.0
         ctg = np.r_[np.cumsum(stage[::-1])[::-1], 0.0] + pb.terminal_costs(x[N : N + 1])[0]
