@@ -126,6 +126,7 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
         self._plans: list[Plan] = [self.nominal] * M
         self._G = np.repeat(g.G[None], M, axis=0)
         self._P = np.repeat(g.P[None], M, axis=0)
+        self._half_P = 0.5 * self._P  # ½ P_t of the prediction, halved once (exactly: a power of 2)
         self._exact = {k: v for k, v in self._exact.items() if v[0] is self.nominal}
         self._solves = OnlineSolves(M)
         self._last_replan = np.full(M, -self.rule.min_interval)
@@ -143,8 +144,8 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
 
     def _fraction(self, t: int, X: np.ndarray, dx: np.ndarray) -> np.ndarray:
         """The cost fraction of states X at deviations dx from their nominals."""
-        quad = self._P[:, t] @ dx[:, :, None]
-        pred_delta = (dx[:, None, :] @ (0.5 * quad + self._G[:, t, :, None]))[:, 0, 0]
+        quad = self._half_P[:, t] @ dx[:, :, None]
+        pred_delta = (dx[:, None, :] @ (quad + self._G[:, t, :, None]))[:, 0, 0]
         excess = self._state_costs(X)[0][:, 0] - self._state_cost[:, t]
         return np.maximum(np.abs(pred_delta), excess) / self._cost_scale
 
@@ -163,13 +164,12 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
         self._plans[i] = plan
         self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], done.K[t:]
         self._state_cost[i, t:] = self._state_costs(plan.x[t : self.problem.N])[0][:, 0]
-        self._G[i, t:], self._P[i, t:] = g.G[t:], g.P[t:]
+        self._G[i, t:], self._P[i, t:], self._half_P[i, t:] = g.G[t:], g.P[t:], 0.5 * g.P[t:]
 
     def act(self, t: int, X: np.ndarray) -> np.ndarray:
         """Replan the (finite) episodes whose cost fraction is past the threshold, then the feedback law."""
         rule, dx = self.rule, X - self._x[:, t]
-        if t > 0 and rule.threshold > 0:
-            due = self._fraction(t, X, dx) > rule.threshold
+        if t > 0 and rule.threshold > 0 and (due := self._fraction(t, X, dx) > rule.threshold).any():
             due &= t - self._last_replan >= rule.min_interval
             replanned = [int(i) for i in np.flatnonzero(due) if np.isfinite(X[i]).all()]
             for i in replanned:
