@@ -25,6 +25,7 @@ import casadi as ca
 Options = dict[str, Any]
 SUCCEEDED = "Solve_Succeeded"  # the tolerance met: the only status gains are computed about
 ACCEPTABLE = "Solved_To_Acceptable_Level"  # a usable control sequence, not an optimum
+MAX_ITERATIONS = "Maximum_Iterations_Exceeded"  # stopped by the iteration cap
 
 
 def _ipopt_status(stats: dict[str, Any], max_iter: int) -> str:
@@ -36,7 +37,7 @@ def _unified_status(stats: dict[str, Any], max_iter: int) -> str:
     if stats["success"]:
         return SUCCEEDED
     if stats["iter_count"] >= max_iter:
-        return "Maximum_Iterations_Exceeded"
+        return MAX_ITERATIONS
     return str(stats["unified_return_status"])
 
 

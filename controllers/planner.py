@@ -7,22 +7,39 @@ T-PFC's replans and NMPC's shrinking horizon — solves the tail problem with th
 solver, and the tail keeps absolute time indices t0..N. A warm start shifts the previous plan to
 t0: its primal tail as it is, and its multipliers made consistent with the switched-off stages
 (whose multipliers all equal the one of the gap that ends at t0, the co-state −G_{t0}).
+
+A warm re-solve stops at `warm_max_iter` iterations and is then solved again by the cold backend
+from the same primal start. A warm start sits on the bounds with a barrier of 1e-9: from a start
+near the optimum Newton converges in a few steps, but where the optimum has moved far (a
+trailer pushed round to another side of an obstacle) the iterates crawl along the bounds, and
+trailers-paper's T-LQR replans took 74–150 iterations where the cold backend's central path takes
+14–63 from the same point. car-paper's slowest warm replans converge in 19–23 iterations, so the
+cap, 25, leaves them alone (`python benchmarks/replan_fallback.py` measures both).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import casadi as ca
 import numpy as np
 
-from tpfc.controllers.backends import ACCEPTABLE, DEFAULT_SOLVER, SUCCEEDED, Backend, Options, find_solver
+from tpfc.controllers.backends import (
+    ACCEPTABLE,
+    DEFAULT_SOLVER,
+    MAX_ITERATIONS,
+    SUCCEEDED,
+    Backend,
+    Options,
+    find_solver,
+)
 from tpfc.controllers.problem import Problem
 from tpfc.controllers.transcription import Transcription
 
 ACCEPTED = (SUCCEEDED, ACCEPTABLE)
+WARM_MAX_ITER = 25  # a warm re-solve still running after this many iterations restarts cold (docstring)
 
 
 class PlanningError(RuntimeError):
@@ -63,7 +80,8 @@ class Planner:
     """Builds the NLP once; `solve` plans from any state at any start time t0.
 
     `solver` names the backends of cold plans and warm re-solves (`controllers.backends`); `tol` and
-    `max_iter` mean the same for every backend; `options` go to both backends' own solvers."""
+    `max_iter` mean the same for every backend (a warm re-solve stops at `warm_max_iter` and goes on
+    cold); `options` go to both backends' own solvers."""
 
     def __init__(
         self,
@@ -72,10 +90,12 @@ class Planner:
         tol: float = 1e-8,
         max_iter: int = 3000,
         options: Options | None = None,
+        warm_max_iter: int = WARM_MAX_ITER,
     ) -> None:
         self.problem = problem
         self.solvers = find_solver(solver)
         self.tol, self.max_iter, self.options = tol, max_iter, dict(options or {})
+        self.warm_max_iter = min(warm_max_iter, max_iter)
         self.transcription = Transcription(problem)
 
     @property
@@ -86,8 +106,12 @@ class Planner:
     def _backend(self, warm: bool) -> Backend:
         return self.solvers.warm if warm else self.solvers.cold
 
+    def _iteration_cap(self, warm: bool) -> int:
+        return self.warm_max_iter if warm else self.max_iter
+
     def _build(self, warm: bool) -> ca.Function:
-        return self._backend(warm).build(self.transcription.nlp, warm, self.tol, self.max_iter, self.options)
+        cap = self._iteration_cap(warm)
+        return self._backend(warm).build(self.transcription.nlp, warm, self.tol, cap, self.options)
 
     def build(self) -> None:
         """Compile both solvers now (the cold one plans, the warm one replans), so that no solve's
@@ -109,7 +133,8 @@ class Planner:
         guess: tuple[np.ndarray, np.ndarray] | None = None,
         warm: Plan | None = None,
     ) -> Plan:
-        """Plan from `x_init` at time `t0`; `guess` is (x, u) primal, `warm` a previous plan."""
+        """Plan from `x_init` at time `t0`; `guess` is (x, u) primal, `warm` a previous plan (a warm
+        solve stopped by its iteration cap goes on cold from the same primal: module docstring)."""
         tr = self.transcription
         N, m = tr.N, tr.m
         x_init = np.asarray(x_init, dtype=float)
@@ -140,7 +165,14 @@ class Planner:
         sol = nlpsol(**args)
         elapsed = time.perf_counter() - start
         stats = nlpsol.stats()
-        status = backend.status(stats, self.max_iter)
+        status = backend.status(stats, self._iteration_cap(warm is not None))
+        if warm is not None and status == MAX_ITERATIONS:
+            cold = self.solve(x_init, t0, guess=(xs, us))
+            return replace(
+                cold,
+                iterations=cold.iterations + int(stats["iter_count"]),
+                solve_time_s=cold.solve_time_s + elapsed,
+            )
         w = np.asarray(sol["x"]).ravel()
         if status not in ACCEPTED or not np.all(np.isfinite(w)):
             raise PlanningError(status, f"after {stats['iter_count']} iterations from t0={t0}", backend.name)

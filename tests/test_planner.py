@@ -79,6 +79,20 @@ def test_warm_start_needs_fewer_iterations_than_a_cold_start_from_the_same_state
     assert warm.iterations < cold.iterations
 
 
+def test_a_warm_solve_stopped_by_its_cap_goes_on_cold_to_the_same_optimum(car_paper) -> None:
+    """Its iterations are the warm ones and the cold ones; the plan is the cold backend's."""
+    nom, pb = car_paper.nominal, car_paper.problem
+    x = nom.x[60] + np.array([0.05, -0.05, 0.02, 0.0])
+    uncapped = car_paper.planner.solve(x, t0=60, warm=nom)
+    capped = Planner(pb, car_paper.planner.solver, warm_max_iter=2)
+    plan = capped.solve(x, t0=60, warm=nom)
+    assert uncapped.iterations > 2 and uncapped.solver == capped.solvers.warm.name
+    assert plan.optimal and plan.solver == capped.solvers.cold.name
+    assert plan.iterations == 2 + capped.solve(x, t0=60, guess=(nom.x, nom.u)).iterations
+    assert plan.cost == pytest.approx(uncapped.cost, rel=1e-7)
+    np.testing.assert_allclose(plan.u[60:], uncapped.u[60:], atol=1e-4)
+
+
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_solver_failure_is_an_error_carrying_the_status(solver: str) -> None:
     pb = scenario("car-paper").problem
