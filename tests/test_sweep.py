@@ -166,7 +166,7 @@ def test_a_store_holds_one_noise_scheme_and_antithetic_runs_come_in_pairs(tmp_pa
     # the first step is the same F(x0, ū0) plus the noise: mirrored within each pair
     np.testing.assert_allclose(x[0] + x[1], x[2] + x[3], rtol=0, atol=1e-12)
     assert np.abs(x[0] - x[1]).max() > 1e-3 and np.abs(x[0] - x[2]).max() > 1e-3
-    with pytest.raises(ValueError, match="antithetic noise, not independent"):
+    with pytest.raises(ValueError, match="antithetic noise was begun in this store"):
         sweep("quadrotor", ["tpfc"], [0.05], 4, path, workers=1, progress=False, noise="independent")
     alone = sweep(
         "quadrotor",
@@ -214,3 +214,42 @@ def test_a_sweep_reports_each_methods_episodes_per_worker_second(tmp_path: Path)
     assert speed["tpfc"]["episodes"] == speed["nmpc"]["episodes"] == 4
     # NMPC solves an NLP every step, T-PFC applies a gain: orders of magnitude apart
     assert speed["tpfc"]["episodes_per_s"] > 10 * speed["nmpc"]["episodes_per_s"] > 0
+
+
+def test_an_antithetic_episode_whose_mirror_is_not_stored_stays_out_of_the_fingerprint(
+    tmp_path: Path,
+) -> None:
+    from tpfc.app.experiments.store import EpisodeRow, pack
+
+    store = Store(tmp_path / "m.sqlite")
+    store.claim_noise("antithetic")
+    eps = [0.02, 0.04]
+    sign = {0: 1.0, 1: -1.0, 2: 1.0}  # episode 2's mirror, 3, was never stored (an interrupted sweep)
+    rows = [
+        EpisodeRow("s", m, e, 0, k, c, False, True, False, 0, pack(np.zeros(2)), pack(np.zeros(1)))
+        for e in eps
+        for k in sign
+        for m, c in (("nmpc", 100.0), ("a", 100.0 + e**4 + 10 * e**3 * sign[k]))
+    ]
+    store.add(rows)
+    fit = fingerprint(store, "s", ["a", "nmpc"])["a"]
+    assert fit.clean.tolist() == [2, 2]  # the lone episode would bring the odd ε³ term back
+    np.testing.assert_allclose(fit.gap, np.array(eps) ** 4, rtol=1e-6)
+    assert fit.slope == pytest.approx(4.0, abs=1e-4)
+
+
+def test_two_sweeps_claiming_a_fresh_store_agree_on_its_noise(tmp_path: Path) -> None:
+    a, b = Store(tmp_path / "c.sqlite"), Store(tmp_path / "c.sqlite")
+    assert a.noise() == "independent"  # nothing recorded: what stores before schemes held
+    a.claim_noise("antithetic")
+    b.claim_noise("antithetic")
+    with pytest.raises(ValueError, match="begun in this store"):
+        b.claim_noise("independent")
+    from tpfc.app.experiments.store import EpisodeRow, pack
+
+    old = Store(tmp_path / "old.sqlite")  # episodes stored before noise schemes were recorded
+    old.add(
+        [EpisodeRow("s", "m", 0.1, 0, 0, 1.0, False, True, False, 0, pack(np.zeros(2)), pack(np.zeros(1)))]
+    )
+    with pytest.raises(ValueError, match="independent noise was begun"):
+        old.claim_noise("antithetic")

@@ -55,7 +55,7 @@ class Selection:
         """The selected episodes of one method, per ε."""
         out = {}
         for eps, o in store.outcomes(scenario, method).items():
-            if self.eps is not None and not np.isclose(self.eps, eps, rtol=0, atol=1e-12).any():
+            if not self._eps_in(eps):
                 continue
             seeds, episodes = (np.array(v) for v in zip(*o.keys, strict=True))
             keep = np.ones(len(o.keys), dtype=bool)
@@ -66,6 +66,18 @@ class Selection:
             if keep.any():
                 out[eps] = o.take(keep)
         return out
+
+    def timed(self, store: Store, scenario: str, method: str) -> tuple[int, float]:
+        """Episodes of one method in the selected units of work, and the worker-seconds they took."""
+        n, seconds = 0, 0.0
+        for eps, seed, first, episodes, s in store.units(scenario, method):
+            seeded = self.seed is None or seed == self.seed
+            if self._eps_in(eps) and seeded and (self.runs is None or first < self.runs):
+                n, seconds = n + episodes, seconds + s
+        return n, seconds
+
+    def _eps_in(self, eps: float) -> bool:
+        return self.eps is None or bool(np.isclose(self.eps, eps, rtol=0, atol=1e-12).any())
 
 
 EVERYTHING = Selection()
@@ -128,6 +140,8 @@ def fingerprint(
     if not grid:
         return {}
     streams = sorted({k for d in data.values() for e in grid for k in d[e].keys})
+    if store.noise() == "antithetic":  # a mirror stored for no method is a lost episode of its pair
+        streams = sorted(set(streams) | {(s, e ^ 1) for s, e in streams})
     column = {k: j for j, k in enumerate(streams)}
     shape = (len(grid), len(streams))
     clean = np.ones(shape, dtype=bool)
@@ -152,7 +166,8 @@ STATISTIC = (
     "bootstrap interval; slopes: least-squares log-log slope of |mean paired J − J_NMPC| over the "
     "episodes every method kept finite and collision-free, with a 95 % bootstrap interval over "
     "episodes, resampled jointly across ε and methods; with antithetic noise an episode counts only "
-    "with its mirror and every bootstrap resamples the pairs"
+    "with its mirror and every bootstrap resamples the pairs (the rates' Wilson intervals treat "
+    "episodes as independent); throughput: episodes per worker-second of the selected units"
 )
 
 
@@ -181,13 +196,13 @@ def report(
     claim = {m: PAPER_SLOPE.get(m) for m in slopes}
     throughput = {}
     for label in labels:
-        n, seconds = store.throughput(scenario, label)
-        if n:
+        n, seconds = selection.timed(store, scenario, label)
+        if n and seconds > 0:
             throughput[names[label]] = {"episodes": n, "worker_s": seconds, "episodes_per_s": n / seconds}
     return {
         "scenario": scenario,
         "replan": replan,
-        "noise": store.noise() or "independent",
+        "noise": store.noise(),
         "reference": REFERENCE,
         "statistic": STATISTIC,
         "table": rows,

@@ -91,9 +91,7 @@ def weighted_medians(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     total = cum[:, -1]
     lower = np.argmax(cum >= ((total + 1) // 2)[:, None], axis=1)
     upper = np.argmax(cum >= (total // 2 + 1)[:, None], axis=1)
-    with np.errstate(invalid="ignore"):
-        out = 0.5 * (v[lower] + v[upper])
-    return np.where(total > 0, out, np.nan)
+    return np.where(total > 0, 0.5 * (v[lower] + v[upper]), np.nan)
 
 
 def median_ci(
@@ -228,9 +226,8 @@ def gap_slopes(
     e = np.asarray(eps, dtype=float)
     K = np.shape(clean)[1]
     label, count = group_labels(K, groups)
-    member = np.zeros((K, count))
-    member[np.arange(K), label] = 1.0
-    lost = (~np.asarray(clean, dtype=bool)).astype(float) @ member  # (E, groups): members not clean
+    unclean = ~np.asarray(clean, dtype=bool)
+    lost = np.array([np.bincount(label, weights=row, minlength=count) for row in unclean])  # (E, groups)
     keep = (lost[:, label] == 0).astype(float)
     weights = np.vstack([np.ones(K), bootstrap_weights(K, resamples, seed, groups)])
     counts = weights @ keep.T  # (1 + R, E): episodes used per replicate and ε

@@ -133,22 +133,32 @@ class Store:
 
     def claim_noise(self, scheme: str) -> None:
         """Tie the store to one noise scheme (`model_plant`): its episodes' draws mean one thing.
-        A store written before schemes were recorded holds independent draws."""
+        The first claim records it (in one statement, so two sweeps starting together agree); a
+        store written before schemes were recorded holds independent draws."""
         with self.db:
-            if self.noise() is None:
-                first = "independent" if self.count() > 0 else scheme
-                self.db.execute("INSERT INTO settings VALUES ('noise', ?)", (first,))
+            self.db.execute(
+                "INSERT OR IGNORE INTO settings SELECT 'noise', "
+                "CASE WHEN EXISTS (SELECT 1 FROM episodes) THEN 'independent' ELSE ? END",
+                (scheme,),
+            )
         stored = self.noise()
         if stored != scheme:
             raise ValueError(
-                f"{self.path}: holds episodes drawn with {stored} noise, not {scheme}; "
-                f"sweep into a new store or pass --noise {stored}"
+                f"{self.path}: a sweep with {stored} noise was begun in this store, this one asks for "
+                f"{scheme}; sweep into a new store or pass --noise {stored}"
             )
 
-    def noise(self) -> str | None:
-        """The noise scheme of the stored episodes (None: not recorded yet)."""
+    def noise(self) -> str:
+        """The noise scheme of the stored episodes: independent unless a sweep recorded another."""
         row = self.db.execute("SELECT value FROM settings WHERE key='noise'").fetchone()
-        return None if row is None else str(row[0])
+        return "independent" if row is None else str(row[0])
+
+    def units(self, scenario: str, method: str) -> list[tuple[float, int, int, int, float]]:
+        """The timed units of one method: (eps, seed, first episode, episodes, worker-seconds)."""
+        return self.db.execute(
+            "SELECT eps, seed, first, episodes, seconds FROM units WHERE scenario=? AND method=?",
+            (scenario, method),
+        ).fetchall()
 
     def done(self, scenario: str, method: str, eps: float, seed: int) -> set[int]:
         rows = self.db.execute(
@@ -213,15 +223,6 @@ class Store:
             "SELECT cost, x, u FROM nominals WHERE scenario=? AND method=?", (scenario, method)
         ).fetchone()
         return None if row is None else (row[0], unpack(row[1]), unpack(row[2]))
-
-    def throughput(self, scenario: str, method: str) -> tuple[int, float]:
-        """Episodes of one method whose units were timed, and the worker-seconds they took."""
-        n, seconds = self.db.execute(
-            "SELECT COALESCE(SUM(episodes), 0), COALESCE(SUM(seconds), 0) FROM units "
-            "WHERE scenario=? AND method=?",
-            (scenario, method),
-        ).fetchone()
-        return int(n), float(seconds)
 
     def methods(self, scenario: str) -> list[str]:
         return [
