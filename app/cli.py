@@ -199,7 +199,7 @@ def cmd_control(args: argparse.Namespace) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> None:
     from tpfc.app.experiments.analysis import Selection, print_report, report
-    from tpfc.app.experiments.sweep import parse_grid, stored_name, sweep
+    from tpfc.app.experiments.sweep import nominal_collides, parse_grid, stored_name, sweep
     from tpfc.app.report.figures import write_figures
     from tpfc.app.scenarios import load_scenario
 
@@ -233,12 +233,12 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     print(
         f"{sc.name}: {store.count()} episodes in {args.store} ({time.perf_counter() - start:.1f} s this run)"
     )
-    selection = Selection(grid, args.seed, args.runs)
+    labels = [stored_name(m, not args.no_replan) for m in methods]
+    selection = Selection(grid, args.seed, args.runs, not nominal_collides(store, args.scenario, labels))
     rep = report(store, sc.name, methods, not args.no_replan, selection)
     print_report(rep)
     _write_json(args.json, _with_null_count(rep | {"seed": args.seed, "runs": args.runs, "eps_grid": grid}))
     if args.plots:
-        labels = [stored_name(m, not args.no_replan) for m in methods]
         for path in write_figures(store, sc, args.plots, labels, selection):
             print(f"wrote {path}")
     store.close()

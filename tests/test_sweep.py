@@ -253,3 +253,35 @@ def test_two_sweeps_claiming_a_fresh_store_agree_on_its_noise(tmp_path: Path) ->
     )
     with pytest.raises(ValueError, match="independent noise was begun"):
         old.claim_noise("antithetic")
+
+
+def test_collisions_mark_no_clean_episode_out_when_the_nominal_itself_collides(tmp_path: Path) -> None:
+    from tpfc.app.experiments.analysis import Selection, report
+    from tpfc.app.experiments.store import EpisodeRow, pack
+    from tpfc.app.experiments.sweep import nominal_collides
+
+    store = sweep(
+        "trailers-paper", ["tpfc-active"], [0.0], 2, tmp_path / "g.sqlite", workers=1, progress=False
+    )
+    # trailers-paper's nominal, like its authors', runs the car's point 2 % inside the ellipse
+    assert store.outcomes("trailers-paper", "tpfc-active")[0.0].collided.all()
+    assert nominal_collides(store, "trailers-paper", ["tpfc-active"])
+    quad = sweep("quadrotor", ["tpfc"], [0.0], 2, tmp_path / "q.sqlite", workers=1, progress=False)
+    assert not nominal_collides(quad, "quadrotor", ["tpfc"])
+
+    fake = Store(tmp_path / "f.sqlite")
+    fake.add(
+        [
+            EpisodeRow(
+                "s", m, e, 0, k, 1.0 + (m == "a") * e**2, True, True, False, 0, pack([0.0]), pack([0.0])
+            )
+            for e in (0.02, 0.04)
+            for k in range(3)
+            for m in ("a", "nmpc")
+        ]
+    )
+    strict = report(fake, "s", ["a", "nmpc"])
+    assert strict["slopes"]["a"]["clean_episodes"].tolist() == [0, 0] and "collision-free" in strict["clean"]
+    loose = report(fake, "s", ["a", "nmpc"], selection=Selection(collision_free=False))
+    assert loose["slopes"]["a"]["clean_episodes"].tolist() == [3, 3]
+    assert loose["slopes"]["a"]["slope"] == pytest.approx(2.0) and "nominal itself" in loose["clean"]

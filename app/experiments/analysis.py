@@ -45,11 +45,15 @@ PAPER_SLOPE = {"tpfc": 3.0, "tpfc-active": 3.0, "tlqr": 2.0, "ilqg": 2.0}  # O(�
 
 @dataclass(frozen=True)
 class Selection:
-    """Which stored episodes a report reads: its ε grid, seed and first `runs` episodes (None: all)."""
+    """Which stored episodes a report reads: its ε grid, seed and first `runs` episodes (None: all);
+    and whether the fingerprint's clean episodes must be collision-free — not when the nominal
+    itself enters a solid (`trailers-paper` grazes its ellipse), where every noisy episode does and
+    a collision says nothing about leaving the small-noise regime."""
 
     eps: Sequence[float] | None = None
     seed: int | None = None
     runs: int | None = None
+    collision_free: bool = True
 
     def read(self, store: Store, scenario: str, method: str) -> dict[float, Outcomes]:
         """The selected episodes of one method, per ε."""
@@ -152,7 +156,7 @@ def fingerprint(
             o = by_eps[eps]
             cols = [column[k] for k in o.keys]
             cost[i, cols] = o.cost
-            kept[i, cols] = np.isfinite(o.cost) & ~o.collided & ~o.diverged
+            kept[i, cols] = np.isfinite(o.cost) & ~o.diverged & ~(o.collided & selection.collision_free)
         costs[method], clean = cost, clean & kept
     with np.errstate(invalid="ignore"):
         diffs = {m: costs[m] - costs[reference] for m in methods if m != reference}
@@ -208,6 +212,8 @@ def report(
         "table": rows,
         "slopes": slopes,
         "paper_claim_slope": claim,
+        "clean": "finite, not diverged"
+        + (", collision-free" if selection.collision_free else " (the nominal itself enters a solid)"),
         "throughput": throughput,
     }
 
@@ -235,6 +241,8 @@ def print_report(rep: dict) -> None:
         )
     for method, t in rep["throughput"].items():
         print(f"{method}: {t['episodes_per_s']:.3g} episodes/s per worker ({t['episodes']} timed episodes)")
+    if rep["slopes"]:
+        print(f"clean episodes: every method's {rep['clean']}")
     for method, s in rep["slopes"].items():
         clean = ", ".join(str(int(c)) for c in s["clean_episodes"])
         print(

@@ -226,3 +226,11 @@ def sweep(
             for rows, nominal, seconds in source:
                 bar.update(store.add(rows, nominal, seconds))
     return store
+
+
+def nominal_collides(store: Store, scenario: str, methods: list[str]) -> bool:
+    """Whether a stored nominal of these methods (store names) has a guarded point inside an
+    obstacle's solid: then every noisy episode may "collide", and collisions mark nothing."""
+    sc = load_scenario(scenario)
+    nominals = (store.nominal(sc.name, m) for m in methods)
+    return any(bool(sc.problem.collisions(nom[1]).any()) for nom in nominals if nom is not None)
