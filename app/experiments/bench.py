@@ -136,6 +136,6 @@ def print_bench(out: dict[str, Any]) -> None:
     for method, r in rows.items():
         if "nmpc_over_online" in r:
             print(
-                f"NMPC / {method} online time per step: {r['nmpc_over_online']:.0f}x on episode 0, "
-                f"{r['nmpc_over_online_replans']:.0f}x with the batch's replans averaged in"
+                f"NMPC / {method} online time per step: {r['nmpc_over_online']:.3g}x on episode 0, "
+                f"{r['nmpc_over_online_replans']:.3g}x with the batch's replans averaged in"
             )
