@@ -41,7 +41,9 @@ def start_sweep(path: Path) -> subprocess.Popen:
     )
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+@pytest.mark.parametrize(
+    "sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGKILL"]
+)
 def test_a_sweep_killed_halfway_resumes_and_stores_every_episode_once(
     tmp_path: Path, sig: signal.Signals
 ) -> None:
@@ -54,8 +56,9 @@ def test_a_sweep_killed_halfway_resumes_and_stores_every_episode_once(
     assert 0 < before < TOTAL, f"sweep was not caught halfway ({before} of {TOTAL})"
     os.killpg(proc.pid, sig)
     proc.wait(timeout=60)
-    if sig == signal.SIGINT:
-        assert proc.returncode == 130 and "rerun to resume" in proc.stderr.read()
+    if sig != signal.SIGKILL:
+        err = proc.stderr.read()
+        assert proc.returncode == 128 + sig and "rerun to resume" in err, (before, proc.returncode, err)
     partial = stored(path)
     assert before <= partial < TOTAL
     again = subprocess.run(

@@ -18,9 +18,11 @@ step whatever the flag, keeps its name and its episodes serve both.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from collections.abc import Iterator
@@ -35,6 +37,7 @@ from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.experiments.store import EpisodeRow, NominalRow, Store, pack
 from tpfc.app.guessing import scenario_guess
+from tpfc.app.mavlink.shutdown import SIGNALS, Interrupted
 from tpfc.app.methods import METHODS, find_method, make_policy
 from tpfc.app.scenarios import load_scenario
 from tpfc.controllers.policy import Policy
@@ -166,13 +169,29 @@ def run_unit(unit: Unit) -> Result:
     return rows, NominalRow(sc.name, method, nom.cost, pack(nom.x), pack(nom.u), plan_s), seconds
 
 
+@contextlib.contextmanager
+def _noted_signals() -> Iterator[list[int]]:
+    """SIGINT and SIGTERM only noted (in the list yielded) while inside, for the sweep's own loop to
+    raise: a KeyboardInterrupt raised by the default handler can land in a finalizer, where Python
+    prints it and carries on, and a Ctrl-C would be lost."""
+    noted: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: noted.append(signum)) for s in SIGNALS}
+    try:
+        yield noted
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def _local(units: list[Unit], workers: int) -> Iterator[Result]:
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool, _noted_signals() as noted:
         pending: set[Future] = {pool.submit(run_unit, u) for u in units}
         try:
             while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                if noted:
+                    raise Interrupted(noted[0])
                 for f in finished:
                     yield f.result()
         finally:
