@@ -6,11 +6,18 @@ from __future__ import annotations
 
 import json
 import signal
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
 from test_mavlink import arm_until_accepted, armed, flight, ground_station, wait_for
+
+
+def from_the_vehicle(words: str) -> Callable[[mavlink.MAVLink_message], bool]:
+    """A STATUSTEXT of the vehicle's own (component 1), not one it forwards from the companion."""
+    return lambda m: m.get_srcComponent() == 1 and words in m.text
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
@@ -21,9 +28,9 @@ def test_a_signal_to_both_processes_mid_episode_records_disarms_and_exits_128_pl
     with flight(tmp_path, "car", gcs, ("--speed", "1"), ("--arm",)) as (vehicle, companion):
         wait_for(gcs, "HEARTBEAT", armed, timeout=120)
         wait_for(gcs, "LOCAL_POSITION_NED", lambda m: m.y > 0.5)  # a second or so into the episode
+        companion.send_signal(sig)  # first, so it is interrupted before it could see the disarm
         vehicle.send_signal(sig)
-        companion.send_signal(sig)
-        told = wait_for(gcs, "STATUSTEXT", lambda m: "interrupted" in m.text, timeout=10)
+        told = wait_for(gcs, "STATUSTEXT", from_the_vehicle("interrupted"), timeout=10)
         assert told.text == f"{sig.name}: episode interrupted, disarmed"
         assert not armed(wait_for(gcs, "HEARTBEAT", lambda m: m.get_srcComponent() == 1, timeout=5))
         assert vehicle.wait(timeout=10) == 128 + sig and companion.wait(timeout=10) == 128 + sig

@@ -170,15 +170,16 @@ class Companion:
         policy.start(1)
         self.armed_for = v.plan_rev
         self.start, self.online, self.steps, replans = time.monotonic(), 0.0, 0, 0
+        end = "disarmed"
         try:
             while v.armed:
                 replans = self._answer_states(pb, policy, sigma, replans)
         except (KeyboardInterrupt, LinkTimeoutError) as err:
-            why = "vehicle lost" if isinstance(err, LinkTimeoutError) else f"interrupted ({signal_name(err)})"
-            v.say(f"episode {why}", mavlink.MAV_SEVERITY_CRITICAL)
-            self._write(sc, policy, why)
+            end = "vehicle lost" if isinstance(err, LinkTimeoutError) else f"interrupted ({signal_name(err)})"
+            v.say(f"episode {end}", mavlink.MAV_SEVERITY_CRITICAL)
             raise
-        self._write(sc, policy, "disarmed")
+        finally:
+            self._write(sc, policy, end)
         self.episodes_done += 1
         self.failed += self.steps == 0
 

@@ -4,7 +4,9 @@ systemd and docker stop a service with SIGTERM, a terminal with SIGINT; both bec
 (a KeyboardInterrupt, so every `except KeyboardInterrupt` that records the episode in progress
 sees both), and the exit status is 128 + the signal's number (130, 143) as a shell reports it.
 A second signal while the first is being handled is ignored, and a signal that arrives while a
-record is being written (`held`) waits until it is written, so no record is left half done.
+record is being written (`held`) waits until it is written, so no record is left half done: the
+signal is blocked there, and one that had already arrived (the interpreter runs Python handlers
+between bytecodes, so its handler can fall due inside the block) is raised when the block ends.
 """
 
 from __future__ import annotations
@@ -15,6 +17,9 @@ from collections.abc import Iterator
 from types import FrameType
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+_holding = 0  # how many `held` blocks are open
+_pending: list[int] = []  # a signal that fell due inside one, raised when the last closes
 
 
 class Interrupted(KeyboardInterrupt):
@@ -46,11 +51,16 @@ def exit_status(err: KeyboardInterrupt) -> int:
 @contextlib.contextmanager
 def held() -> Iterator[None]:
     """SIGINT and SIGTERM wait (blocked, not lost) until the block is done."""
+    global _holding
+    _holding += 1
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
     try:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        _holding -= 1
+        if _holding == 0 and _pending:
+            raise Interrupted(_pending.pop())
 
 
 @contextlib.contextmanager
@@ -60,6 +70,9 @@ def interruptible() -> Iterator[None]:
     def stop(signum: int, frame: FrameType | None) -> None:
         for s in SIGNALS:
             signal.signal(s, signal.SIG_IGN)
+        if _holding:
+            _pending[:] = [signum]
+            return
         raise Interrupted(signum)
 
     previous = {s: signal.signal(s, stop) for s in SIGNALS}
