@@ -171,7 +171,10 @@ STATISTIC = (
     "episodes every method kept finite and collision-free, with a 95 % bootstrap interval over "
     "episodes, resampled jointly across ε and methods; with antithetic noise an episode counts only "
     "with its mirror and every bootstrap resamples the pairs (the rates' Wilson intervals treat "
-    "episodes as independent); throughput: episodes per worker-second of the selected units"
+    "episodes as independent); throughput: episodes per worker-second of the selected units; "
+    "separation: per ε the median over paired episodes of max_t ‖x_t − x_t^NMPC‖_∞ (a diverged "
+    "episode ranks worst) with its bootstrap interval, the log-log slope of those medians with a "
+    "bootstrap interval resampling episodes jointly across ε, and the 90th percentile over the median"
 )
 
 
@@ -181,6 +184,7 @@ def report(
     """The `sweep --json` payload: the table and the slopes under the methods' own names, with
     `replan` saying which of the stored episodes they are (`sweep.stored_name`), and each method's
     throughput: its timed episodes (every one the store holds) per worker-second."""
+    from tpfc.app.experiments.separation import THEORY_SLOPE, separations
     from tpfc.app.experiments.sweep import stored_name
 
     names = {stored_name(m, replan): m for m in methods}
@@ -198,6 +202,18 @@ def report(
         for label, fit in fingerprint(store, scenario, labels, reference, selection).items()
     }
     claim = {m: PAPER_SLOPE.get(m) for m in slopes}
+    apart = {
+        names[label]: {
+            "slope": sep.slope,
+            "ci": list(sep.ci),
+            "eps": sep.eps,
+            "median": sep.median,
+            "median_ci": sep.median_ci,
+            "spread": sep.spread,
+            "episodes": sep.episodes,
+        }
+        for label, sep in separations(store, scenario, labels, reference, selection).items()
+    }
     throughput = {}
     for label in labels:
         n, seconds = selection.timed(store, scenario, label)
@@ -215,6 +231,8 @@ def report(
         "clean": "finite, not diverged"
         + (", collision-free" if selection.collision_free else " (the nominal itself enters a solid)"),
         "throughput": throughput,
+        "separation": apart,
+        "theory_separation_slope": {m: THEORY_SLOPE.get(m) for m in apart},
     }
 
 
@@ -248,4 +266,11 @@ def print_report(rep: dict) -> None:
         print(
             f"|mean paired J_{method} − J_nmpc| ~ ε^{_ci(s['slope'], s['ci'], '.2f')} "
             f"(paper: {rep['paper_claim_slope'][method] or '—'}; clean episodes per ε: {clean})"
+        )
+    for method, s in rep["separation"].items():
+        spread = ", ".join(f"{v:.3g}" for v in s["spread"])
+        print(
+            f"median max_t |x_{method} − x_nmpc| ~ ε^{_ci(s['slope'], s['ci'], '.2f')} "
+            f"(theory: {rep['theory_separation_slope'][method] or '—'}; 90th percentile / median per ε: "
+            f"{spread}; {s['episodes']} paired episodes)"
         )

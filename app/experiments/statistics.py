@@ -201,7 +201,7 @@ class Slope:
     slope: float
     ci: Interval
     eps: np.ndarray
-    gap: np.ndarray  # |mean paired difference| per ε, on the clean episodes
+    gap: np.ndarray  # the fitted statistic per ε: |mean paired difference| (clean episodes) or a median
     clean: np.ndarray  # episodes used per ε
 
 
@@ -241,6 +241,31 @@ def gap_slopes(
         slopes = _ols_slopes(np.log(np.where(e > 0, e, 1.0)), logs, ok)
         out[method] = Slope(float(slopes[0]), _percentiles(slopes[1:], confidence), e, gaps[0], counts[0])
     return out
+
+
+def median_slopes(
+    eps: Sequence[float] | np.ndarray,
+    values: np.ndarray,
+    confidence: float = CONFIDENCE,
+    resamples: int = RESAMPLES,
+    seed: int = SEED,
+    groups: Groups = None,
+) -> tuple[Slope, np.ndarray]:
+    """The log-log slope of the median of `values` (E, K) against ε, and each ε's median interval
+    (E, 2). Column k is the same episode (noise stream) at every ε, so the bootstrap resamples
+    columns (or `groups` of them) jointly across ε; a non-finite value ranks worst (+∞)."""
+    e = np.asarray(eps, dtype=float)
+    V = np.where(np.isnan(values), np.inf, np.asarray(values, dtype=float))
+    K = V.shape[1]
+    weights = np.vstack([np.ones(K), bootstrap_weights(K, resamples, seed, groups)])
+    medians = np.array([weighted_medians(row, weights) for row in V]).T  # (1 + R, E)
+    ok = np.isfinite(medians) & (medians > 0) & (e > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logs = np.log(np.where(ok, medians, 1.0))
+        slopes = _ols_slopes(np.log(np.where(e > 0, e, 1.0)), logs, ok)
+    intervals = np.array([_percentiles(medians[1:, j], confidence) for j in range(e.size)])
+    fit = Slope(float(slopes[0]), _percentiles(slopes[1:], confidence), e, medians[0], np.full(e.size, K))
+    return fit, intervals
 
 
 def summary(

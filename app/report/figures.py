@@ -6,7 +6,7 @@ cost, the collision rate with its Wilson band and the replans against ε, the no
 averaged closed-loop controls (the paper's Fig. 3), closed-loop paths over the world
 (Figs. 4–6), and the theory's fingerprint: |mean paired J − J_NMPC| on the clean episodes
 against ε on log-log axes, with the fitted slopes and their bootstrap intervals
-(`experiments.analysis`).
+(`experiments.analysis`), beside the same in the states (`experiments.separation`).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from tpfc.app.experiments.analysis import EVERYTHING, Selection, fingerprint, table
+from tpfc.app.experiments.separation import separations
 from tpfc.app.experiments.store import Store
 from tpfc.app.report.plots import plot_run
 from tpfc.app.scenarios import Scenario
@@ -143,16 +144,28 @@ def write_figures(
 
     prints = fingerprint(store, name, methods, selection=selection)
     if prints:
-        fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+        apart = separations(store, name, methods, selection=selection)
+        fig, (ax, axs) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
         for method, fit in prints.items():
             ok = np.isfinite(fit.gap) & (fit.gap > 0)
             label = f"{method}: slope {fit.slope:.2f} [{fit.ci[0]:.2f}, {fit.ci[1]:.2f}]"
-            ax.loglog(fit.eps[ok], fit.gap[ok], "o-", label=label)
+            (line,) = ax.loglog(fit.eps[ok], fit.gap[ok], "o-", label=label)
+            if method in apart:
+                sep = apart[method]
+                label = f"{method}: slope {sep.slope:.2f} [{sep.ci[0]:.2f}, {sep.ci[1]:.2f}]"
+                axs.loglog(sep.eps, sep.median, "o-", color=line.get_color(), label=label)
+                axs.fill_between(sep.eps, *sep.median_ci.T, color=line.get_color(), alpha=0.15)
         ax.set(
             xlabel="noise level ε",
             ylabel="|mean paired J − J_NMPC| (clean episodes)",
-            title=f"{name}: distance from NMPC",
+            title=f"{name}: distance from NMPC in cost",
+        )
+        axs.set(
+            xlabel="noise level ε",
+            ylabel="median max_t ‖x_t − x_t^NMPC‖∞ (band: 95 %)",
+            title="in the states",
         )
         ax.legend(fontsize=8)
+        axs.legend(fontsize=8)
         written += _save(fig, out, f"{name}-fingerprint")
     return written

@@ -1,0 +1,87 @@
+"""The fingerprint in the states: how far each law's closed loop strays from NMPC's on the same noise.
+
+T-PFC's control is NMPC's to first order in the state deviation, so on the same noise its states
+part from NMPC's at O(ε²); a law whose gain is wrong at first order — T-LQR's own weights, iLQG's
+gains without the dynamics' second-order terms, the paper's gains where a bound is active — parts
+at O(ε). Per episode the statistic is the largest difference of any state at any step,
+max_t ‖x_t − x_t^NMPC‖_∞ (+∞ if either diverged); per ε its **median** over the paired episodes,
+and the least-squares slope of log median against log ε, with a bootstrap interval that resamples
+episodes (antithetic pairs) jointly across ε. It complements the cost fingerprint (`analysis`):
+
+* a median needs no clean rule — an episode lost to a barrier ranks worst instead of being left
+  out — and is not moved by the few episodes that set a mean of exponential barrier costs;
+* the **spread** (the 90th percentile over the median, per ε) checks the small-noise regime: there
+  the separation is ε² (or ε) times a distribution that does not depend on ε, so the spread stays
+  put as ε changes. A spread that jumps says some episodes have left the regime — their NMPC
+  answers the same state deviation in a way no linear law does — and a slope measured there is
+  not yet the asymptotic one, however many episodes are run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tpfc.app.experiments.analysis import EVERYTHING, REFERENCE, Selection, groups
+from tpfc.app.experiments.statistics import median_slopes
+from tpfc.app.experiments.store import Store
+
+# O(ε²) for a law exact to first order, O(ε) for one that is not (the paper's `tpfc` gains: 2 where
+# no control bound is active on the nominal, where they equal the active-set ones, 1 where one is)
+THEORY_SLOPE = {"tpfc-active": 2.0, "tlqr": 1.0, "ilqg": 1.0}
+SPREAD_QUANTILE = 0.9
+
+
+@dataclass(frozen=True)
+class Separation:
+    """One method's separation from the reference over the ε grid."""
+
+    slope: float
+    ci: tuple[float, float]
+    eps: np.ndarray
+    median: np.ndarray  # per ε
+    median_ci: np.ndarray  # (E, 2)
+    spread: np.ndarray  # per ε: the SPREAD_QUANTILE quantile over the median
+    episodes: int  # paired episodes at every ε
+
+
+def largest_state_difference(x: np.ndarray, reference: np.ndarray) -> float:
+    """max over steps and states of |x − reference|; +∞ where either is not finite."""
+    d = np.abs(x - reference)
+    return float(np.where(np.isfinite(d), d, np.inf).max())
+
+
+def separations(
+    store: Store,
+    scenario: str,
+    methods: list[str],
+    reference: str = REFERENCE,
+    selection: Selection = EVERYTHING,
+) -> dict[str, Separation]:
+    """Per method other than the reference, its separation over the ε > 0 that it and the reference
+    share, on the episodes they both hold at every one of them; {} without the reference."""
+    if reference not in methods:
+        return {}
+    out = {}
+    ref = selection.read(store, scenario, reference)
+    for method in methods:
+        if method == reference:
+            continue
+        mine = selection.read(store, scenario, method)
+        grid = sorted(e for e in set(mine) & set(ref) if e > 0)
+        if not grid:
+            continue
+        keys = sorted(set.intersection(*(set(mine[e].keys) & set(ref[e].keys) for e in grid)))
+        if not keys:
+            continue
+        D = np.empty((len(grid), len(keys)))
+        for i, eps in enumerate(grid):
+            xm = store.keyed_trajectories(scenario, method, eps)
+            xr = store.keyed_trajectories(scenario, reference, eps)
+            D[i] = [largest_state_difference(xm[k], xr[k]) for k in keys]
+        fit, intervals = median_slopes(grid, D, groups=groups(store, keys))
+        with np.errstate(invalid="ignore"):
+            spread = np.quantile(D, SPREAD_QUANTILE, axis=1, method="inverted_cdf") / fit.gap
+        out[method] = Separation(fit.slope, fit.ci, fit.eps, fit.gap, intervals, spread, len(keys))
+    return out
