@@ -77,14 +77,23 @@ class Cost:
             return e
         return ca.vertcat(*[2 * ca.sin(e[i] / 2) if i in self.wrapped else e[i] for i in range(x.shape[0])])
 
+    def exponential_terms(self, model: Model, x: ca.SX) -> list[tuple[str, ca.SX]]:
+        """Each obstacle barrier and state-limit penalty with a label (`obstacle i`, `limit on NAME`)."""
+        terms = []
+        for i, b in enumerate(self.barriers):
+            d = model.points[b.point](x) - b.ellipsoid.center
+            level = ca.mtimes([d.T, b.ellipsoid.shape, d])
+            terms.append((f"obstacle {i}", b.gamma * ca.exp(-b.rho * level + b.rho)))
+        for lim in self.limits:
+            name = model.state_names[lim.index]
+            terms.append((f"limit on {name}", lim.gamma * ca.exp(lim.rho * lim.level(x) - lim.rho)))
+        return terms
+
     def barrier_sum(self, model: Model, x: ca.SX) -> ca.SX:
         """Obstacle barriers plus state-limit penalties: the state-only, non-quadratic part of l."""
         total = ca.SX(0)
-        for b in self.barriers:
-            d = model.points[b.point](x) - b.ellipsoid.center
-            total += b.gamma * ca.exp(-b.rho * ca.mtimes([d.T, b.ellipsoid.shape, d]) + b.rho)
-        for lim in self.limits:
-            total += lim.gamma * ca.exp(lim.rho * lim.level(x) - lim.rho)
+        for _, term in self.exponential_terms(model, x):
+            total += term
         return total
 
     def stage(self, model: Model) -> ca.Function:
