@@ -33,9 +33,12 @@ def test_a_handler_that_falls_due_inside_held_waits_until_the_block_ends() -> No
 
 def test_nested_held_blocks_raise_once_when_the_outer_one_ends() -> None:
     order = []
-    with pytest.raises(Interrupted), interruptible(), held():
+    with pytest.raises(Interrupted), interruptible():
+        handler = signal.getsignal(signal.SIGINT)
+        assert callable(handler)
         with held():
-            os.kill(os.getpid(), signal.SIGINT)
-            order.append("inner")
-        order.append("outer")
+            with held():
+                handler(signal.SIGINT, None)
+                order.append("inner")
+            order.append("outer")
     assert order == ["inner", "outer"]

@@ -182,8 +182,9 @@ def report(
     store: Store, scenario: str, methods: list[str], replan: bool = True, selection: Selection = EVERYTHING
 ) -> dict:
     """The `sweep --json` payload: the table and the slopes under the methods' own names, with
-    `replan` saying which of the stored episodes they are (`sweep.stored_name`), and each method's
-    throughput: its timed episodes (every one the store holds) per worker-second."""
+    `replan` saying which of the stored episodes they are (`sweep.stored_name`), each method's
+    throughput: its timed episodes (every one the store holds) per worker-second, and the
+    fingerprint in the states (`separation`, with the slopes the theory implies)."""
     from tpfc.app.experiments.separation import THEORY_SLOPE, separations
     from tpfc.app.experiments.sweep import stored_name
 

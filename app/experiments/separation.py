@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tpfc.app.experiments.analysis import EVERYTHING, REFERENCE, Selection, groups
-from tpfc.app.experiments.statistics import median_slopes
+from tpfc.app.experiments.statistics import median_slopes, ranked
 from tpfc.app.experiments.store import Store
 
 # O(ε²) for a law exact to first order, O(ε) for one that is not (the paper's `tpfc` gains: 2 where
@@ -42,8 +42,8 @@ class Separation:
     eps: np.ndarray
     median: np.ndarray  # per ε
     median_ci: np.ndarray  # (E, 2)
-    spread: np.ndarray  # per ε: the SPREAD_QUANTILE quantile over the median
-    episodes: int  # paired episodes at every ε
+    spread: np.ndarray  # per ε: the SPREAD_QUANTILE quantile / the median (∞ or NaN for a median of 0, ∞)
+    episodes: int  # paired episodes at every ε, the same for every method
 
 
 def largest_state_difference(x: np.ndarray, reference: np.ndarray) -> float:
@@ -59,29 +59,33 @@ def separations(
     reference: str = REFERENCE,
     selection: Selection = EVERYTHING,
 ) -> dict[str, Separation]:
-    """Per method other than the reference, its separation over the ε > 0 that it and the reference
-    share, on the episodes they both hold at every one of them; {} without the reference."""
+    """Per method other than the reference, its separation over the ε > 0 every method of the sweep
+    shares, on the episodes every one of them holds at each of those ε (with antithetic noise,
+    whole pairs only), so every method's statistics and bootstrap draws are of the same episodes —
+    paired, as the cost fingerprint's are. {} without the reference."""
     if reference not in methods:
         return {}
+    data = {m: selection.read(store, scenario, m) for m in methods}
+    grid = sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
+    if not grid:
+        return {}
+    keys = set.intersection(*(set(d[e].keys) for d in data.values() for e in grid))
+    if store.noise() == "antithetic":  # a pair whose mirror is missing is lost whole
+        keys = {(s, e) for s, e in keys if (s, e ^ 1) in keys}
+    order = sorted(keys)
+    if not order:
+        return {}
+    others = [m for m in methods if m != reference]
+    D = {m: np.empty((len(grid), len(order))) for m in others}
+    for i, eps in enumerate(grid):
+        ref = store.keyed_trajectories(scenario, reference, eps, keys)
+        for m in others:
+            mine = store.keyed_trajectories(scenario, m, eps, keys)
+            D[m][i] = [largest_state_difference(mine[k], ref[k]) for k in order]
     out = {}
-    ref = selection.read(store, scenario, reference)
-    for method in methods:
-        if method == reference:
-            continue
-        mine = selection.read(store, scenario, method)
-        grid = sorted(e for e in set(mine) & set(ref) if e > 0)
-        if not grid:
-            continue
-        keys = sorted(set.intersection(*(set(mine[e].keys) & set(ref[e].keys) for e in grid)))
-        if not keys:
-            continue
-        D = np.empty((len(grid), len(keys)))
-        for i, eps in enumerate(grid):
-            xm = store.keyed_trajectories(scenario, method, eps)
-            xr = store.keyed_trajectories(scenario, reference, eps)
-            D[i] = [largest_state_difference(xm[k], xr[k]) for k in keys]
-        fit, intervals = median_slopes(grid, D, groups=groups(store, keys))
-        with np.errstate(invalid="ignore"):
-            spread = np.quantile(D, SPREAD_QUANTILE, axis=1, method="inverted_cdf") / fit.gap
-        out[method] = Separation(fit.slope, fit.ci, fit.eps, fit.gap, intervals, spread, len(keys))
+    for m in others:
+        fit, intervals = median_slopes(grid, D[m], groups=groups(store, order))
+        with np.errstate(divide="ignore", invalid="ignore"):  # a median of 0 or ∞: spread ∞ or NaN
+            spread = np.quantile(ranked(D[m]), SPREAD_QUANTILE, axis=1, method="inverted_cdf") / fit.gap
+        out[m] = Separation(fit.slope, fit.ci, fit.eps, fit.gap, intervals, spread, len(order))
     return out

@@ -251,18 +251,27 @@ def median_slopes(
     seed: int = SEED,
     groups: Groups = None,
 ) -> tuple[Slope, np.ndarray]:
-    """The log-log slope of the median of `values` (E, K) against ε, and each ε's median interval
-    (E, 2). Column k is the same episode (noise stream) at every ε, so the bootstrap resamples
-    columns (or `groups` of them) jointly across ε; a non-finite value ranks worst (+∞)."""
+    """The log-log slope of the median of `values` (E, K) against ε > 0, and each ε's median
+    interval (E, 2). Column k is the same episode (noise stream) at every ε, so the bootstrap
+    resamples columns (or `groups` of them) jointly across ε. A non-finite value ranks worst (+∞);
+    a median of +∞ (half the episodes lost) or 0 makes its fit unbounded, ±∞ by the side of the
+    grid it lies on, rather than leaving its ε out (NaN if the unbounded points pull both ways)."""
     e = np.asarray(eps, dtype=float)
-    V = np.where(np.isnan(values), np.inf, np.asarray(values, dtype=float))
+    if np.any(e <= 0):
+        raise ValueError(f"a log-log slope needs ε > 0, got {e}")
+    V = np.atleast_2d(ranked(values))
     K = V.shape[1]
     weights = np.vstack([np.ones(K), bootstrap_weights(K, resamples, seed, groups)])
     medians = np.array([weighted_medians(row, weights) for row in V]).T  # (1 + R, E)
-    ok = np.isfinite(medians) & (medians > 0) & (e > 0)
+    ok = np.isfinite(medians) & (medians > 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         logs = np.log(np.where(ok, medians, 1.0))
-        slopes = _ols_slopes(np.log(np.where(e > 0, e, 1.0)), logs, ok)
+        slopes = _ols_slopes(np.log(e), logs, np.ones_like(ok))
+        side = np.log(e) - np.log(e).mean()
+        pull = np.where(ok, 0.0, np.sign(np.log(medians)) * np.sign(side)).astype(float)
+        up, down = (pull > 0).any(axis=1), (pull < 0).any(axis=1)
+        torn = (up & down) | (~ok & (side == 0)).any(axis=1)
+    slopes = np.where(torn, np.nan, np.where(up, np.inf, np.where(down, -np.inf, slopes)))
     intervals = np.array([_percentiles(medians[1:, j], confidence) for j in range(e.size)])
     fit = Slope(float(slopes[0]), _percentiles(slopes[1:], confidence), e, medians[0], np.full(e.size, K))
     return fit, intervals

@@ -210,13 +210,16 @@ class Store:
         """All stored state trajectories (M, N+1, n) of one method at one noise level."""
         return self._arrays("x", scenario, method, eps)
 
-    def keyed_trajectories(self, scenario: str, method: str, eps: float) -> dict[tuple[int, int], np.ndarray]:
-        """(seed, episode) -> its stored state trajectory (N+1, n): what pairs methods episode by episode."""
+    def keyed_trajectories(
+        self, scenario: str, method: str, eps: float, keys: set[tuple[int, int]]
+    ) -> dict[tuple[int, int], np.ndarray]:
+        """(seed, episode) -> the stored state trajectory (N+1, n) of each of `keys` that is stored:
+        what pairs methods episode by episode (rows are streamed, only these are kept)."""
         rows = self.db.execute(
             "SELECT seed, episode, x FROM episodes WHERE scenario=? AND method=? AND eps=?",
             (scenario, method, eps),
         )
-        return {(seed, episode): unpack(x) for seed, episode, x in rows}
+        return {(seed, episode): unpack(x) for seed, episode, x in rows if (seed, episode) in keys}
 
     def _arrays(self, column: str, scenario: str, method: str, eps: float) -> np.ndarray:
         assert column in ("x", "u")

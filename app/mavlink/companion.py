@@ -170,15 +170,19 @@ class Companion:
         policy.start(1)
         self.armed_for = v.plan_rev
         self.start, self.online, self.steps, replans = time.monotonic(), 0.0, 0, 0
-        end = "disarmed"
+        end = "failed"
         try:
             while v.armed:
                 replans = self._answer_states(pb, policy, sigma, replans)
+            end = "disarmed"
         except (KeyboardInterrupt, LinkTimeoutError) as err:
             end = "vehicle lost" if isinstance(err, LinkTimeoutError) else f"interrupted ({signal_name(err)})"
             v.say(f"episode {end}", mavlink.MAV_SEVERITY_CRITICAL)
             raise
-        finally:
+        except Exception as err:
+            end = f"failed ({type(err).__name__}: {err})"
+            raise
+        finally:  # every way out leaves the record
             self._write(sc, policy, end)
         self.episodes_done += 1
         self.failed += self.steps == 0
@@ -211,6 +215,10 @@ class Companion:
         that arrives meanwhile waits until it is written)."""
         if self.opts.out is None:
             return
+        with held():
+            self._write_record(sc, policy, end, self.opts.out)
+
+    def _write_record(self, sc: Scenario, policy: Policy, end: str, out: Path) -> None:
         stats = policy.stats()
         record = {
             "scenario": sc.name,
@@ -227,5 +235,4 @@ class Companion:
             "replan_failures": int(stats.replan_failures[0]),
             "dropped": dict(self.vehicle.link.dropped),
         }
-        with held():
-            write_json(claim(self.opts.out, "companion"), record)
+        write_json(claim(out, "companion"), record)

@@ -50,7 +50,9 @@ def exit_status(err: KeyboardInterrupt) -> int:
 
 @contextlib.contextmanager
 def held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait (blocked, not lost) until the block is done."""
+    """SIGINT and SIGTERM wait (blocked, not lost) until the block is done; then the one that came
+    is raised, in place of any error the block raised (which stays its `__context__`): the process
+    still exits 128 + the signal. Main thread only, as Python's signal handlers are."""
     global _holding
     _holding += 1
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
