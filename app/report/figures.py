@@ -162,7 +162,7 @@ def write_figures(
         )
         axs.set(
             xlabel="noise level ε",
-            ylabel="median max_t ‖x_t − x_t^NMPC‖∞ (band: 95 %)",
+            ylabel="median max_t ‖x − x_NMPC‖∞ (band: 95 %)",
             title="in the states",
         )
         ax.legend(fontsize=8)
