@@ -204,9 +204,13 @@ def test_the_quadrotor_fingerprint_separates_t_pfc_from_t_lqr_and_ilqg_at_40_run
 
     methods, grid = ["tpfc-active", "tlqr", "ilqg", "nmpc"], parse_grid("0.02:0.1:0.02")
     store = sweep("quadrotor", methods, grid, 40, tmp_path / "q.sqlite", progress=False, replan=False)
-    slopes = report(store, "quadrotor", methods, False, Selection(grid, 0, 40))["slopes"]
+    rep = report(store, "quadrotor", methods, False, Selection(grid, 0, 40))
+    slopes, apart = rep["slopes"], rep["separation"]
     assert slopes["tpfc-active"]["ci"][0] > max(slopes["tlqr"]["ci"][1], slopes["ilqg"]["ci"][1])
     assert list(slopes["tpfc-active"]["clean_episodes"]) == [40] * 5
+    # and in the states: T-PFC parts from NMPC at ε², the others sooner
+    assert 1.8 < apart["tpfc-active"]["slope"] < 2.2
+    assert apart["tpfc-active"]["ci"][0] > max(apart["tlqr"]["ci"][1], apart["ilqg"]["ci"][1])
 
 
 def test_a_sweep_reports_each_methods_episodes_per_worker_second(tmp_path: Path) -> None:

@@ -128,6 +128,14 @@ def table(
     return rows
 
 
+def shared_grid(
+    store: Store, scenario: str, methods: list[str], selection: Selection
+) -> tuple[dict[str, dict[float, Outcomes]], list[float]]:
+    """The selected episodes of each method per ε, and the ε > 0 every method has: a fingerprint's grid."""
+    data = {m: selection.read(store, scenario, m) for m in methods}
+    return data, sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
+
+
 def fingerprint(
     store: Store,
     scenario: str,
@@ -139,8 +147,7 @@ def fingerprint(
     episodes against ε (module docstring); {} when the reference is not among `methods`."""
     if reference not in methods:
         return {}
-    data = {m: selection.read(store, scenario, m) for m in methods}
-    grid = sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
+    data, grid = shared_grid(store, scenario, methods, selection)
     if not grid:
         return {}
     streams = sorted({k for d in data.values() for e in grid for k in d[e].keys})

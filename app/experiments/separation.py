@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpfc.app.experiments.analysis import EVERYTHING, REFERENCE, Selection, groups
+from tpfc.app.experiments.analysis import EVERYTHING, REFERENCE, Selection, groups, shared_grid
 from tpfc.app.experiments.statistics import median_slopes, ranked
 from tpfc.app.experiments.store import Store
 
@@ -65,8 +65,7 @@ def separations(
     paired, as the cost fingerprint's are. {} without the reference."""
     if reference not in methods:
         return {}
-    data = {m: selection.read(store, scenario, m) for m in methods}
-    grid = sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
+    data, grid = shared_grid(store, scenario, methods, selection)
     if not grid:
         return {}
     keys = set.intersection(*(set(d[e].keys) for d in data.values() for e in grid))
