@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tpfc.app.experiments.analysis import fingerprint, table
+from tpfc.app.experiments.analysis import Query, fingerprint, table
 from tpfc.app.experiments.store import Store
 from tpfc.app.experiments.sweep import parse_grid, plan_units, sweep
 
@@ -76,7 +76,7 @@ def test_a_sweep_killed_halfway_resumes_and_stores_every_episode_once(
 
 def test_the_same_seed_gives_the_same_sweep_table_and_a_resume_runs_nothing(tmp_path: Path) -> None:
     args = ("quadrotor", ["tpfc", "tlqr"], [0.0, 0.08], 4)
-    rows = lambda store: table(store, "quadrotor", ["tpfc", "tlqr"])  # noqa: E731
+    rows = lambda store: table(Query(store, "quadrotor", ["tpfc", "tlqr"]))  # noqa: E731
     a = sweep(*args, tmp_path / "a.sqlite", seed=5, workers=1, progress=False)
     b = sweep(*args, tmp_path / "b.sqlite", seed=5, workers=1, progress=False)
     assert rows(a) == rows(b) and len(rows(a)) == 4
@@ -95,7 +95,9 @@ def test_a_dask_cluster_gives_the_same_episodes_as_local_workers(tmp_path: Path)
         n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
     ) as cluster:
         remote = sweep(*args, tmp_path / "dask.sqlite", cluster=cluster.scheduler_address, progress=False)
-    assert table(remote, "quadrotor", ["tpfc-active"]) == table(local, "quadrotor", ["tpfc-active"])
+    assert table(Query(remote, "quadrotor", ["tpfc-active"])) == table(
+        Query(local, "quadrotor", ["tpfc-active"])
+    )
 
 
 def test_the_store_refuses_nothing_twice(tmp_path: Path) -> None:
@@ -125,10 +127,10 @@ def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None
     for stem in ("cost", "collisions-replans", "controls", "fingerprint"):
         assert {f"quadrotor-{stem}.png", f"quadrotor-{stem}.pdf"} <= names
     assert all(p.stat().st_size > 1000 for p in paths)
-    fit = fingerprint(store, "quadrotor", ["tpfc", "nmpc"])["tpfc"]
+    fit = fingerprint(Query(store, "quadrotor", ["tpfc", "nmpc"]))["tpfc"]
     assert list(fit.eps) == [0.05, 0.1] and np.all(fit.gap >= 0) and np.isfinite(fit.slope)
     assert fit.clean.tolist() == [4, 4] and fit.ci[0] <= fit.ci[1]
-    rows = table(store, "quadrotor", ["tpfc", "nmpc"])
+    rows = table(Query(store, "quadrotor", ["tpfc", "nmpc"]))
     assert all(r["paired_runs"] == 4 and r["median_ratio_ci"][0] <= r["median_ratio"] for r in rows[:3])
 
 
@@ -239,7 +241,7 @@ def test_an_antithetic_episode_whose_mirror_is_not_stored_stays_out_of_the_finge
         for m, c in (("nmpc", 100.0), ("a", 100.0 + e**4 + 10 * e**3 * sign[k]))
     ]
     store.add(rows)
-    fit = fingerprint(store, "s", ["a", "nmpc"])["a"]
+    fit = fingerprint(Query(store, "s", ["a", "nmpc"]))["a"]
     assert fit.clean.tolist() == [2, 2]  # the lone episode would bring the odd ε³ term back
     np.testing.assert_allclose(fit.gap, np.array(eps) ** 4, rtol=1e-6)
     assert fit.slope == pytest.approx(4.0, abs=1e-4)

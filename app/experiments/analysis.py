@@ -87,6 +87,30 @@ class Selection:
 EVERYTHING = Selection()
 
 
+@dataclass(frozen=True)
+class Query:
+    """What a report reads: a scenario's methods in a store, the reference they are measured
+    against and which of their episodes (`Selection`)."""
+
+    store: Store
+    scenario: str
+    methods: list[str]
+    reference: str = REFERENCE
+    selection: Selection = EVERYTHING
+
+    def read(self, method: str) -> dict[float, Outcomes]:
+        """The selected episodes of one method, per ε."""
+        return self.selection.read(self.store, self.scenario, method)
+
+    def shared_grid(self) -> tuple[dict[str, dict[float, Outcomes]], list[float]]:
+        """Each method's selected episodes per ε and the ε > 0 every method has (a fingerprint's
+        grid); no grid when the reference is not among the methods."""
+        if self.reference not in self.methods:
+            return {}, []
+        data = {m: self.read(m) for m in self.methods}
+        return data, sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
+
+
 def groups(store: Store, keys: list[tuple[int, int]]) -> np.ndarray | None:
     """The bootstrap's group of each (seed, episode): its antithetic pair in an antithetic store,
     None (every episode its own) otherwise."""
@@ -104,54 +128,32 @@ def _paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray, list[tupl
     return a.cost[ia], b.cost[ib], [a.keys[i] for i in ia]
 
 
-def table(
-    store: Store,
-    scenario: str,
-    methods: list[str],
-    reference: str = REFERENCE,
-    selection: Selection = EVERYTHING,
-) -> list[dict]:
+def table(q: Query) -> list[dict]:
     """Per (method, ε) in stored order: the `mc` statistics, and the paired ratio of medians
-    against the reference when it is among `methods`."""
-    ref = selection.read(store, scenario, reference) if reference in methods else {}
+    against the reference when it is among the query's methods."""
+    ref = q.read(q.reference) if q.reference in q.methods else {}
     rows = []
-    for method in methods:
-        for eps, o in sorted(selection.read(store, scenario, method).items()):
+    for method in q.methods:
+        for eps, o in sorted(q.read(method).items()):
             row: dict = {"method": method, "eps": eps}
-            row |= summary(o.cost, o.collided, o.reached, o.diverged, o.replans, groups(store, o.keys))
-            if method != reference and eps in ref:
+            row |= summary(o.cost, o.collided, o.reached, o.diverged, o.replans, groups(q.store, o.keys))
+            if method != q.reference and eps in ref:
                 mine, theirs, keys = _paired(o, ref[eps])
                 if mine.size:
-                    ratio, ci = paired_ratio(mine, theirs, groups=groups(store, keys))
+                    ratio, ci = paired_ratio(mine, theirs, groups=groups(q.store, keys))
                     row |= {"median_ratio": ratio, "median_ratio_ci": list(ci), "paired_runs": int(mine.size)}
             rows.append(row)
     return rows
 
 
-def shared_grid(
-    store: Store, scenario: str, methods: list[str], selection: Selection
-) -> tuple[dict[str, dict[float, Outcomes]], list[float]]:
-    """The selected episodes of each method per ε, and the ε > 0 every method has: a fingerprint's grid."""
-    data = {m: selection.read(store, scenario, m) for m in methods}
-    return data, sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
-
-
-def fingerprint(
-    store: Store,
-    scenario: str,
-    methods: list[str],
-    reference: str = REFERENCE,
-    selection: Selection = EVERYTHING,
-) -> dict[str, Slope]:
+def fingerprint(q: Query) -> dict[str, Slope]:
     """Per method other than the reference, the slope of |mean paired J − J_ref| on the clean
-    episodes against ε (module docstring); {} when the reference is not among `methods`."""
-    if reference not in methods:
-        return {}
-    data, grid = shared_grid(store, scenario, methods, selection)
+    episodes against ε (module docstring); {} when the reference is not among the methods."""
+    data, grid = q.shared_grid()
     if not grid:
         return {}
     streams = sorted({k for d in data.values() for e in grid for k in d[e].keys})
-    if store.noise() == "antithetic":  # a mirror stored for no method is a lost episode of its pair
+    if q.store.noise() == "antithetic":  # a mirror stored for no method is a lost episode of its pair
         streams = sorted(set(streams) | {(s, e ^ 1) for s, e in streams})
     column = {k: j for j, k in enumerate(streams)}
     shape = (len(grid), len(streams))
@@ -163,11 +165,11 @@ def fingerprint(
             o = by_eps[eps]
             cols = [column[k] for k in o.keys]
             cost[i, cols] = o.cost
-            kept[i, cols] = np.isfinite(o.cost) & ~o.diverged & ~(o.collided & selection.collision_free)
+            kept[i, cols] = np.isfinite(o.cost) & ~o.diverged & ~(o.collided & q.selection.collision_free)
         costs[method], clean = cost, clean & kept
     with np.errstate(invalid="ignore"):
-        diffs = {m: costs[m] - costs[reference] for m in methods if m != reference}
-    return gap_slopes(grid, diffs, clean, groups=groups(store, streams))
+        diffs = {m: costs[m] - costs[q.reference] for m in q.methods if m != q.reference}
+    return gap_slopes(grid, diffs, clean, groups=groups(q.store, streams))
 
 
 STATISTIC = (
@@ -198,7 +200,8 @@ def report(
     names = {stored_name(m, replan): m for m in methods}
     labels = list(names)
     reference = stored_name(REFERENCE, replan)
-    rows = [r | {"method": names[r["method"]]} for r in table(store, scenario, labels, reference, selection)]
+    q = Query(store, scenario, labels, reference, selection)
+    rows = [r | {"method": names[r["method"]]} for r in table(q)]
     slopes = {
         names[label]: {
             "slope": fit.slope,
@@ -207,7 +210,7 @@ def report(
             "gap": fit.gap,
             "clean_episodes": fit.clean.astype(int),
         }
-        for label, fit in fingerprint(store, scenario, labels, reference, selection).items()
+        for label, fit in fingerprint(q).items()
     }
     claim = {m: PAPER_SLOPE.get(m) for m in slopes}
     apart = {
@@ -220,7 +223,7 @@ def report(
             "spread": sep.spread,
             "episodes": sep.episodes,
         }
-        for label, sep in separations(store, scenario, labels, reference, selection).items()
+        for label, sep in separations(q).items()
     }
     throughput = {}
     for label in labels:

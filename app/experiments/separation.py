@@ -23,9 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpfc.app.experiments.analysis import EVERYTHING, REFERENCE, Selection, groups, shared_grid
+from tpfc.app.experiments.analysis import Query, groups
 from tpfc.app.experiments.statistics import median_slopes, ranked
-from tpfc.app.experiments.store import Store
 
 # O(ε²) for a law exact to first order, O(ε) for one that is not (the paper's `tpfc` gains: 2 where
 # no control bound is active on the nominal, where they equal the active-set ones, 1 where one is)
@@ -52,38 +51,30 @@ def largest_state_difference(x: np.ndarray, reference: np.ndarray) -> float:
     return float(np.where(np.isfinite(d), d, np.inf).max())
 
 
-def separations(
-    store: Store,
-    scenario: str,
-    methods: list[str],
-    reference: str = REFERENCE,
-    selection: Selection = EVERYTHING,
-) -> dict[str, Separation]:
+def separations(q: Query) -> dict[str, Separation]:
     """Per method other than the reference, its separation over the ε > 0 every method of the sweep
     shares, on the episodes every one of them holds at each of those ε (with antithetic noise,
     whole pairs only), so every method's statistics and bootstrap draws are of the same episodes —
     paired, as the cost fingerprint's are. {} without the reference."""
-    if reference not in methods:
-        return {}
-    data, grid = shared_grid(store, scenario, methods, selection)
+    data, grid = q.shared_grid()
     if not grid:
         return {}
     keys = set.intersection(*(set(d[e].keys) for d in data.values() for e in grid))
-    if store.noise() == "antithetic":  # a pair whose mirror is missing is lost whole
+    if q.store.noise() == "antithetic":  # a pair whose mirror is missing is lost whole
         keys = {(s, e) for s, e in keys if (s, e ^ 1) in keys}
     order = sorted(keys)
     if not order:
         return {}
-    others = [m for m in methods if m != reference]
+    others = [m for m in q.methods if m != q.reference]
     D = {m: np.empty((len(grid), len(order))) for m in others}
     for i, eps in enumerate(grid):
-        ref = store.keyed_trajectories(scenario, reference, eps, keys)
+        ref = q.store.keyed_trajectories(q.scenario, q.reference, eps, keys)
         for m in others:
-            mine = store.keyed_trajectories(scenario, m, eps, keys)
+            mine = q.store.keyed_trajectories(q.scenario, m, eps, keys)
             D[m][i] = [largest_state_difference(mine[k], ref[k]) for k in order]
     out = {}
     for m in others:
-        fit, intervals = median_slopes(grid, D[m], groups=groups(store, order))
+        fit, intervals = median_slopes(grid, D[m], groups=groups(q.store, order))
         with np.errstate(divide="ignore", invalid="ignore"):  # a median of 0 or ∞: spread ∞ or NaN
             spread = np.quantile(ranked(D[m]), SPREAD_QUANTILE, axis=1, method="inverted_cdf") / fit.gap
         out[m] = Separation(fit.slope, fit.ci, fit.eps, fit.gap, intervals, spread, len(order))

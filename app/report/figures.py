@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tpfc.app.experiments.analysis import EVERYTHING, Selection, fingerprint, table
+from tpfc.app.experiments.analysis import EVERYTHING, Query, Selection, fingerprint, table
 from tpfc.app.experiments.separation import separations
 from tpfc.app.experiments.store import Store
 from tpfc.app.report.plots import plot_run
@@ -71,7 +71,8 @@ def write_figures(
     every stored method) over the selected episodes; the files written."""
     name, written = sc.name, []
     methods = methods or sorted(store.methods(name))
-    data = _per_method(table(store, name, methods, selection=selection))
+    q = Query(store, name, methods, selection=selection)
+    data = _per_method(table(q))
     nominal_cost = {m: nom[0] for m in data if (nom := store.nominal(name, m)) is not None}
 
     fig, (ax, axn) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
@@ -142,9 +143,9 @@ def write_figures(
         )
         written.append(path)
 
-    prints = fingerprint(store, name, methods, selection=selection)
+    prints = fingerprint(q)
     if prints:
-        apart = separations(store, name, methods, selection=selection)
+        apart = separations(q)
         fig, (ax, axs) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
         for method, fit in prints.items():
             ok = np.isfinite(fit.gap) & (fit.gap > 0)
