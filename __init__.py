@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from tpfc.app.api import MonteCarlo, Nominal, monte_carlo, plan, run_episode, run_physics
-    from tpfc.app.scenarios import Scenario, load_scenario
+    from tpfc.app.domain.scenarios import Scenario, load_scenario
 
 _API = {
     "MonteCarlo": "tpfc.app.api",
@@ -22,8 +22,8 @@ _API = {
     "plan": "tpfc.app.api",
     "run_episode": "tpfc.app.api",
     "run_physics": "tpfc.app.api",
-    "Scenario": "tpfc.app.scenarios",
-    "load_scenario": "tpfc.app.scenarios",
+    "Scenario": "tpfc.app.domain.scenarios",
+    "load_scenario": "tpfc.app.domain.scenarios",
 }
 __all__ = [
     "MonteCarlo",
@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 
-importlib.import_module("tpfc.app.gym_ids").register_envs()  # gymnasium.make("tpfc/Car-v0") etc.
+importlib.import_module("tpfc.app.gym.ids").register_envs()  # gymnasium.make("tpfc/Car-v0") etc.
 
 
 def __getattr__(name: str) -> Any:

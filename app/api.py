@@ -14,12 +14,12 @@ from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
-from tpfc.app.episode_run import EpisodeRun, NominalPath
-from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.domain.initial_guess import Guess, reaches_goal, scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenarios import Scenario, load_scenario
+from tpfc.app.experiments.episode_run import EpisodeRun, NominalPath
 from tpfc.app.experiments.runner import Episodes, run_episodes, summarize
-from tpfc.app.guessing import Guess, reaches_goal, scenario_guess
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import Scenario, load_scenario
+from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.gains import VARIANTS, GainComputer, Gains, Variant
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.policy import BatchPlant
@@ -118,11 +118,11 @@ def run_episode(
     with ExitStack() as stack:
         world: BatchPlant = ModelPlant(sc.problem, eps, seed)
         if plant == "physics":
-            from tpfc.app.experiments.physics_plant import SinglePhysics  # PyBullet only when asked for
+            from tpfc.app.plants.physics import SinglePhysics  # PyBullet only when asked for
 
             world = physics = SinglePhysics(sc, eps, seed)
             if video is not None:
-                from tpfc.app.report.video import FilmedPlant, VideoWriter
+                from tpfc.app.graphics.video import FilmedPlant, VideoWriter
 
                 writer = stack.enter_context(VideoWriter(video, fps=1.0 / sc.problem.model.dt))
                 world = FilmedPlant(physics, physics.plant, writer)

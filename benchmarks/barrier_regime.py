@@ -23,8 +23,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.store import Store
-from tpfc.app.scenarios import load_scenario
 
 QUANTILE = 0.9
 

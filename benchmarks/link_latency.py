@@ -18,11 +18,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from tpfc.app.experiments.physics_plant import SinglePhysics
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.plants.physics import SinglePhysics
 
 
 def linked(name: str, eps: float, out: Path) -> dict[str, float]:

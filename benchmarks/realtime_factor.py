@@ -16,10 +16,10 @@ import time
 import numpy as np
 import pybullet as p
 
-from tpfc.app.experiments.physics_plant import physics_specs
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenarios import load_scenario
+from tpfc.app.plants.physics import physics_specs
 from tpfc.physics.plant import PhysicsPlant
 
 

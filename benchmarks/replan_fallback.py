@@ -17,11 +17,11 @@ import time
 
 import numpy as np
 
-from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.replanning import Replanning
 

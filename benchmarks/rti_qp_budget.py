@@ -19,11 +19,11 @@ import argparse
 import numpy as np
 
 import tpfc.controllers.rti as rti
-from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.plants.model import ModelPlant
 
 DEFAULT_CAP = rti.QP_OPTIONS["iter_max"]
 RESIDUALS = ("res_g_max", "res_b_max", "res_d_max", "res_m_max")

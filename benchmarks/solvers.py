@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.controllers.backends import SOLVERS
 from tpfc.controllers.planner import Plan, Planner, PlanningError
 

@@ -224,8 +224,10 @@ class ILQGPolicy(AffineFeedback):
         guess: tuple[np.ndarray, np.ndarray],
         max_iter: int = 500,
         planner: Planner | None = None,
+        *,
+        name: str = "iLQG",
     ) -> None:
-        super().__init__(problem, guess, "ilqg")
+        super().__init__(problem, guess, name)
         self.solver = ILQG(problem, max_iter)
         self.planner = planner or Planner(problem)
 

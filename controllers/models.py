@@ -231,15 +231,7 @@ class Builder:
         return cls(build, frozenset(list(inspect.signature(build).parameters)[1:]))
 
 
-BUILDERS: dict[str, Builder] = {
-    "car": Builder.of_keywords(car),
-    "trailers": Builder.of_keywords(trailers),
-    "quadrotor": Builder(quadrotor, frozenset(QUADROTOR_DEFAULTS)),
-}
-
-
-def build_model(name: str, dt: float, params: dict[str, float]) -> Model:
-    """Build a bundled model by name; parameters override its defaults."""
-    if name not in BUILDERS:
-        raise ValueError(f"unknown model {name!r}; expected one of {sorted(BUILDERS)}")
-    return BUILDERS[name].build(dt, **params)
+# the bundled models' builders (the application's vehicle kinds name them)
+CAR = Builder.of_keywords(car)
+TRAILERS = Builder.of_keywords(trailers)
+QUADROTOR = Builder(quadrotor, frozenset(QUADROTOR_DEFAULTS))

@@ -30,9 +30,10 @@ class NMPC(OwnPlanner):
         guess: tuple[np.ndarray, np.ndarray],
         planner: Planner | None = None,
         dual_warm: bool = True,
+        *,
+        name: str = "NMPC",
     ) -> None:
-        self.problem, self.guess, self.dual_warm = problem, guess, dual_warm
-        self.name = "nmpc" if dual_warm else "nmpc-primal"
+        self.problem, self.guess, self.dual_warm, self.name = problem, guess, dual_warm, name
         self.planner = planner or Planner(problem)
         self._nominal: Plan | None = None
         self._solves = OnlineSolves()

@@ -207,10 +207,14 @@ class RTI(NMPC):
     """NMPC with one SQP step per control period (real-time iterations), batched over episodes."""
 
     def __init__(
-        self, problem: Problem, guess: tuple[np.ndarray, np.ndarray], planner: Planner | None = None
+        self,
+        problem: Problem,
+        guess: tuple[np.ndarray, np.ndarray],
+        planner: Planner | None = None,
+        *,
+        name: str = "RTI",
     ) -> None:
-        super().__init__(problem, guess, planner)
-        self.name = "nmpc-rti"
+        super().__init__(problem, guess, planner, name=name)
         self._step: SQPStep | None = None
 
     @property

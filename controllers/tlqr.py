@@ -42,8 +42,10 @@ class TLQR(Replanning):
         weights: tuple[np.ndarray, np.ndarray, np.ndarray],
         rule: ReplanRule | None = None,
         planner: Planner | None = None,
+        *,
+        name: str = "TLQR",
     ) -> None:
-        super().__init__(problem, guess, "tlqr", rule or ReplanRule(), planner)
+        super().__init__(problem, guess, name, rule or ReplanRule(), planner)
         self.Q, self.Qf, self.R = weights
 
     def expansion(self, plan: Plan) -> Gains:

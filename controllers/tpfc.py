@@ -11,8 +11,6 @@ from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.problem import Problem
 from tpfc.controllers.replanning import Replanning, ReplanRule
 
-NAMES: dict[Variant, str] = {"paper": "tpfc", "active-set": "tpfc-active"}
-
 
 class TPFC(Replanning):
     """Trajectory-optimised perturbation feedback control with cost-fraction replanning."""
@@ -24,8 +22,10 @@ class TPFC(Replanning):
         variant: Variant = "paper",
         rule: ReplanRule | None = None,
         planner: Planner | None = None,
+        *,
+        name: str = "TPFC",
     ) -> None:
-        super().__init__(problem, guess, NAMES[variant], rule or ReplanRule(), planner)
+        super().__init__(problem, guess, name, rule or ReplanRule(), planner)
         self.variant = variant
 
     def expansion(self, plan: Plan) -> Gains:

@@ -15,7 +15,7 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
-from tpfc.physics.kinds import PhysicsVehicle, make_vehicle
+from tpfc.physics.protocol import PhysicsVehicle
 from tpfc.physics.spec import VehicleSpec, WorldSpec
 
 GROUND_URDF = Path(pybullet_data.getDataPath()) / "plane_implicit.urdf"
@@ -65,7 +65,7 @@ class PhysicsPlant:
             visual = p.createVisualShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=c)
             self.obstacles.append(p.createMultiBody(0, shape, visual, physicsClientId=c))
         self._obstacle_ids = frozenset(self.obstacles)
-        vehicle = make_vehicle(c, self.vehicle_spec)
+        vehicle = self.vehicle_spec.vehicle(c, self.vehicle_spec)
         for link in range(-1, p.getNumJoints(vehicle.body, physicsClientId=c)):
             p.changeDynamics(vehicle.body, link, lateralFriction=self.world.friction, physicsClientId=c)
         return vehicle

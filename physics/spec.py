@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tpfc.physics.protocol import VehicleFactory
+
 DEFAULT_FRICTION = 0.9  # the paper's contact friction μ
 # 120 Hz (PyBullet's default is 240): rolling at ≤ 0.7 m/s moves a wheel 6 mm a substep; the
 # vehicles track their nominals as closely as at 240 Hz, at twice the speed
@@ -25,7 +27,7 @@ DEFAULT_CONTACT_THRESHOLD = 0.002  # m
 class VehicleSpec:
     """Which robot, its URDF, its model parameters, start state and control period and bounds."""
 
-    kind: str  # a key of `physics.kinds.VEHICLES`
+    vehicle: VehicleFactory  # the vehicle class built in each episode's world
     urdf: Path
     params: dict[str, float]
     x0: np.ndarray

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import Scenario, load_scenario
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenarios import Scenario, load_scenario
 from tpfc.controllers.replanning import Replanning
 
 

@@ -7,14 +7,14 @@ import pytest
 
 from tests.conftest import planned, scenario
 from tests.test_gains import linear_quadratic_problem
-from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import run_episodes
+from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.gains import GainComputer
-from tpfc.controllers.guess import detour_line
+from tpfc.controllers.guess.rrt import kinodynamic_rrt
+from tpfc.controllers.guess.strategies import detour_line
 from tpfc.controllers.ilqg import CONVERGED, ILQG, ILQGPolicy, box_qp
 from tpfc.controllers.nmpc import NMPC
 from tpfc.controllers.planner import Planner
-from tpfc.controllers.rrt import kinodynamic_rrt
 from tpfc.controllers.tlqr import TLQR
 
 

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from tpfc.app.scenarios import bundled_dir
+from tpfc.app.domain.scenarios import bundled_dir
 from tpfc.controllers.ellipsoids import ConvexBody, hull_points, mesh_ellipsoid, mvee
 
 MESHES = sorted((bundled_dir().parent / "meshes").glob("*.stl"))

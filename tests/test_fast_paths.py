@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import scenario
-from tpfc.app.scenarios import bundled_names
+from tpfc.app.domain.scenarios import bundled_names
 from tpfc.controllers.batched import (
     EXPRESSIONS,
     NumpyFunction,

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from tests.conftest import planned, scenario
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import with_solver
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenarios import with_solver
 from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS, find_solver
 from tpfc.controllers.costs import Cost
 from tpfc.controllers.gains import GainComputer, NotOptimalError

@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.worldgen import generate_world
 from tpfc.app.api import plan
-from tpfc.app.guessing import missed_goal, reaches_goal, scenario_guess
-from tpfc.app.scenarios import load_scenario
-from tpfc.app.worldgen import generate_world
-from tpfc.controllers.guess import GuessError, guess_candidates
+from tpfc.app.domain.initial_guess import missed_goal, reaches_goal, scenario_guess
+from tpfc.app.domain.scenarios import load_scenario
+from tpfc.controllers.guess.rrt import SAMPLES_PER_NODE, STEPS_PER_EDGE, kinodynamic_rrt
+from tpfc.controllers.guess.strategies import GuessError, guess_candidates
 from tpfc.controllers.planner import ACCEPTED, Planner
 from tpfc.controllers.problem import Problem
-from tpfc.controllers.rrt import SAMPLES_PER_NODE, STEPS_PER_EDGE, kinodynamic_rrt
 
 # (kind, seed): blocked starts (every third seed: 0, 3, 9) — the old RRT hung on car 3 and
 # trailers 9 and gave up on car 10 — and a free start

@@ -59,7 +59,7 @@ def test_actions_map_to_the_bounds_and_noise_follows_the_seed() -> None:
 
 
 def test_a_custom_scenario_file_through_the_keyword(tmp_path) -> None:
-    from tpfc.app.scenarios import bundled_dir
+    from tpfc.app.domain.scenarios import bundled_dir
 
     meshes = f'"{bundled_dir().parent / "meshes"}/'
     text = (

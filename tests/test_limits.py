@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 from test_mavlink import cli, ground_station, reap, wait_for
 
-from tpfc.app.limits import LIMITS, LimitError, host, port
-from tpfc.app.mavlink.params import Params
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.domain.limits import LIMITS, LimitError, host, port
+from tpfc.app.domain.scenarios import load_scenario
+from tpfc.app.mavlink.vehicle.params import Params
 
 BAD_OPTIONS = [
     ("--failsafe-timeout", "-1"),

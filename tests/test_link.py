@@ -14,11 +14,11 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.mavlink.frames import Origin, model_pose, yaw_enu_to_ned
 from tpfc.app.mavlink.link import Address, Link, Tlog, parse_address, read_key, signing_now, statustexts
-from tpfc.app.mavlink.params import ParamError, Params
 from tpfc.app.mavlink.telemetry import goal_item, item_to_enu
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.mavlink.vehicle.params import ParamError, Params
 
 KEY = hashlib.sha256(b"correct horse").digest()
 

@@ -381,7 +381,7 @@ def test_a_burst_of_random_and_mutated_packets_leaves_the_vehicle_answering_and_
 
 def test_the_companion_imports_nothing_of_physics() -> None:
     code = (
-        "import sys, tpfc.app.mavlink.companion, tpfc.app.cli; "
+        "import sys, tpfc.app.mavlink.companion.episodes, tpfc.app.cli; "
         "bad = [m for m in sys.modules if m == 'pybullet' or m.startswith('tpfc.physics')]; "
         "assert not bad, bad"
     )

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import scenario
-from tpfc.app.guessing import Guess
-from tpfc.app.methods import METHODS, REGISTRY, make_policy
+from tpfc.app.domain.initial_guess import Guess
+from tpfc.app.domain.methods import METHODS, REGISTRY, make_policy
 
 
 def test_the_names_are_the_registrys_and_each_factory_builds_the_policy_of_its_name() -> None:
@@ -32,6 +32,9 @@ def test_an_unknown_method_is_refused_with_the_known_names() -> None:
 
 def test_importing_the_method_names_loads_no_solver() -> None:
     """`tpfc control` parses its arguments, and prints its port, before any solver loads."""
-    code = "import sys; from tpfc.app.methods import METHODS; assert METHODS; print('casadi' in sys.modules)"
+    code = (
+        "import sys; from tpfc.app.domain.methods import METHODS; assert METHODS; "
+        "print('casadi' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tpfc.controllers.models import QUADROTOR_DEFAULTS, build_model, car, quadrotor, trailers
+from tpfc.app.domain.vehicles import VehicleKind
+from tpfc.controllers.models import QUADROTOR_DEFAULTS, car, quadrotor, trailers
 
 RNG = np.random.default_rng(11)
 
@@ -66,7 +67,7 @@ def test_quadrotor_body_rates_feel_torque_and_the_gyroscopic_term() -> None:
 
 
 def test_unknown_model_or_parameter_is_refused() -> None:
-    with pytest.raises(ValueError, match="unknown model 'boat'"):
-        build_model("boat", 0.1, {})
+    with pytest.raises(ValueError, match="unknown vehicle kind 'boat'"):
+        VehicleKind.of_model("boat")
     with pytest.raises(ValueError, match="unknown quadrotor parameters"):
         quadrotor(0.1, wingspan=2.0)

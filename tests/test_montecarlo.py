@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from tests.conftest import planned, scenario
-from tpfc.app.experiments.model_plant import ModelPlant, episode_noise
+from tpfc.app.domain.initial_guess import Guess
+from tpfc.app.domain.methods import make_policy
 from tpfc.app.experiments.runner import run_episodes, summarize
-from tpfc.app.guessing import Guess
-from tpfc.app.methods import make_policy
+from tpfc.app.plants.model import ModelPlant, episode_noise
 from tpfc.controllers.nmpc import NMPC
 from tpfc.controllers.replanning import ReplanRule
 from tpfc.controllers.tpfc import TPFC

@@ -61,5 +61,5 @@ def test_the_wheel_holds_tpfc_only(tmp_path: Path) -> None:
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert tops == {"tpfc"}
-    assert "tpfc/assets/scenarios/car.toml" in names and "tpfc/app/cli.py" in names
+    assert "tpfc/assets/scenarios/car.toml" in names and "tpfc/app/cli/__init__.py" in names
     assert not any(n.startswith("tpfc/tests/") for n in names)

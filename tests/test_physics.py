@@ -10,8 +10,8 @@ import pybullet
 import pytest
 
 from tests.conftest import planned, scenario
-from tpfc.app.experiments.physics_plant import SinglePhysics, physics_specs, urdf_path
 from tpfc.app.experiments.runner import run_episodes
+from tpfc.app.plants.physics import SinglePhysics, physics_specs, urdf_path
 from tpfc.controllers.models import QUADROTOR_DEFAULTS
 from tpfc.physics.plant import PhysicsPlant
 from tpfc.physics.spec import WorldSpec

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import planned
-from tpfc.app.experiments.model_plant import ModelPlant
 from tpfc.app.experiments.runner import run_episodes
+from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.warmstart import FirstOrderStart
 
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from tests.conftest import planned, scenario
-from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.domain.methods import find_method
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.methods import find_method
+from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.nmpc import NMPC
 from tpfc.controllers.rti import QP_OPTIONS, RTI
 
@@ -54,5 +54,5 @@ def test_rti_is_within_two_percent_of_nmpc_on_common_noise_on_car_paper() -> Non
 def test_nmpc_rti_is_a_registered_method_solving_every_step() -> None:
     method = find_method("nmpc-rti")
     assert method.solves_every_step
-    policy = method.factory(scenario("quadrotor"), planned("quadrotor").guess)
+    policy = method.build(scenario("quadrotor"), planned("quadrotor").guess)
     assert isinstance(policy, RTI) and policy.name == "nmpc-rti"

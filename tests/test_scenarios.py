@@ -10,7 +10,7 @@ import pytest
 import tomli_w
 import trimesh
 
-from tpfc.app.scenarios import ScenarioError, bundled_dir, bundled_names, load_scenario
+from tpfc.app.domain.scenarios import ScenarioError, bundled_dir, bundled_names, load_scenario
 
 # The authors' car-world polygons, transcribed here on their own: the reference the generated
 # meshes are checked against, so not imported from assets/meshes/generate.py, which it checks.

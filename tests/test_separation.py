@@ -9,12 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tpfc.app.experiments.analysis import Selection, report
+from tests.worldgen import generate_world
+from tpfc.app.domain.scenarios import load_scenario
+from tpfc.app.experiments.query import Selection
+from tpfc.app.experiments.report import report
 from tpfc.app.experiments.separation import largest_state_difference
 from tpfc.app.experiments.statistics import median_slopes
 from tpfc.app.experiments.sweep import sweep
-from tpfc.app.scenarios import load_scenario
-from tpfc.app.worldgen import generate_world
 
 
 def test_medians_that_scale_as_eps_squared_have_slope_two_in_every_resample() -> None:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from test_mavlink import cli, reap
 
-from tpfc.app.mavlink.sessions import claim, claim_beside, newest
+from tpfc.app.runtime.sessions import claim, claim_beside, newest
 
 
 def test_names_are_claimed_after_every_number_taken_and_never_reused(tmp_path: Path) -> None:

@@ -9,7 +9,7 @@ import signal
 
 import pytest
 
-from tpfc.app.mavlink.shutdown import Interrupted, held, interruptible
+from tpfc.app.runtime.shutdown import Interrupted, held, interruptible
 
 
 def test_a_signal_sent_inside_held_is_raised_after_the_block_not_inside_it() -> None:

@@ -19,7 +19,7 @@ from tpfc.app.experiments.statistics import (
     trimmed_mean,
     wilson,
 )
-from tpfc.app.jsonio import write_json
+from tpfc.app.runtime.jsonio import write_json
 
 
 def strict_load(text: str) -> object:

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tpfc.app.experiments.analysis import Query, fingerprint, table
+from tpfc.app.experiments.analysis import fingerprint, table
+from tpfc.app.experiments.query import Query
 from tpfc.app.experiments.store import Store
 from tpfc.app.experiments.sweep import parse_grid, plan_units, sweep
 
@@ -116,8 +117,8 @@ def test_noise_grids_parse_inclusively_and_bad_ones_are_clear() -> None:
 
 
 def test_figures_from_a_store_are_written_as_png_and_pdf(tmp_path: Path) -> None:
-    from tpfc.app.report.figures import write_figures
-    from tpfc.app.scenarios import load_scenario
+    from tpfc.app.domain.scenarios import load_scenario
+    from tpfc.app.graphics.figures import write_figures
 
     store = sweep(
         "quadrotor", ["tpfc", "nmpc"], [0.0, 0.05, 0.1], 4, tmp_path / "f.sqlite", workers=2, progress=False
@@ -146,7 +147,7 @@ def test_a_no_replan_sweep_is_stored_apart_and_shares_nmpcs_episodes(tmp_path: P
 
 
 def test_a_store_refuses_episodes_of_an_edited_scenario(tmp_path: Path) -> None:
-    from tpfc.app.scenarios import bundled_dir
+    from tpfc.app.domain.scenarios import bundled_dir
 
     edited = tmp_path / "quad.toml"
     text = (
@@ -187,7 +188,8 @@ def test_a_store_holds_one_noise_scheme_and_antithetic_runs_come_in_pairs(tmp_pa
 
 
 def test_a_report_reads_only_the_sweep_asked_for(tmp_path: Path) -> None:
-    from tpfc.app.experiments.analysis import Selection, report
+    from tpfc.app.experiments.query import Selection
+    from tpfc.app.experiments.report import report
 
     methods = ["tpfc", "nmpc"]
     store = sweep("quadrotor", methods, [0.04, 0.08], 4, tmp_path / "r.sqlite", workers=2, progress=False)
@@ -202,7 +204,8 @@ def test_a_report_reads_only_the_sweep_asked_for(tmp_path: Path) -> None:
 def test_the_quadrotor_fingerprint_separates_t_pfc_from_t_lqr_and_ilqg_at_40_runs(tmp_path: Path) -> None:
     """Issue 10's criterion: `tpfc sweep quadrotor --methods tpfc-active,tlqr,ilqg,nmpc --eps
     0.02:0.1:0.02 --runs 40 --no-replan` — T-PFC's slope interval lies above T-LQR's and iLQG's."""
-    from tpfc.app.experiments.analysis import Selection, report
+    from tpfc.app.experiments.query import Selection
+    from tpfc.app.experiments.report import report
 
     methods, grid = ["tpfc-active", "tlqr", "ilqg", "nmpc"], parse_grid("0.02:0.1:0.02")
     store = sweep("quadrotor", methods, grid, 40, tmp_path / "q.sqlite", progress=False, replan=False)
@@ -216,7 +219,7 @@ def test_the_quadrotor_fingerprint_separates_t_pfc_from_t_lqr_and_ilqg_at_40_run
 
 
 def test_a_sweep_reports_each_methods_episodes_per_worker_second(tmp_path: Path) -> None:
-    from tpfc.app.experiments.analysis import report
+    from tpfc.app.experiments.report import report
 
     store = sweep("quadrotor", ["tpfc", "nmpc"], [0.05], 4, tmp_path / "t.sqlite", workers=1, progress=False)
     speed = report(store, "quadrotor", ["tpfc", "nmpc"])["throughput"]
@@ -265,7 +268,8 @@ def test_two_sweeps_claiming_a_fresh_store_agree_on_its_noise(tmp_path: Path) ->
 
 
 def test_collisions_mark_no_clean_episode_out_when_the_nominal_itself_collides(tmp_path: Path) -> None:
-    from tpfc.app.experiments.analysis import Selection, report
+    from tpfc.app.experiments.query import Selection
+    from tpfc.app.experiments.report import report
     from tpfc.app.experiments.store import EpisodeRow, pack
     from tpfc.app.experiments.sweep import nominal_collides
 

@@ -11,10 +11,10 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 from vehicle_fakes import COMPANION, GCS, FakeClock, FakeLink, command, sent_by
 
-from tpfc.app.mavlink.failsafe import HOVER_S, STOP_S
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.mavlink.vehicle import SimOptions, Vehicle
 from tpfc.app.mavlink.vehicle.arming import Arming, ArmState, Cause, Do, Verdict
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.mavlink.vehicle.failsafe import HOVER_S, STOP_S
 
 DT = 0.1
 

@@ -12,9 +12,9 @@ from pymavlink.dialects.v20 import common as mavlink
 from test_vehicle_arming import companion_ready, control
 from vehicle_fakes import FakeClock, FakeLink, command, sent_by
 
-from tpfc.app.mavlink.autopilot import HOLD, OFFBOARD, px4_mode
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.mavlink.vehicle import SimOptions, Vehicle
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.mavlink.vehicle.autopilot import HOLD, OFFBOARD, px4_mode
 
 OK = mavlink.MAV_RESULT_ACCEPTED
 REQUEST = mavlink.MAV_CMD_REQUEST_MESSAGE

@@ -8,15 +8,15 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 from vehicle_fakes import COMPANION, GCS, FakeLink, command, sent_by
 
-from tpfc.app.kinds import vehicle_kind
+from tpfc.app.domain.scenarios import load_scenario
+from tpfc.app.domain.vehicles import vehicle_kind
 from tpfc.app.mavlink.frames import Origin, model_pose
-from tpfc.app.mavlink.params import Params
 from tpfc.app.mavlink.telemetry import Snapshot
 from tpfc.app.mavlink.vehicle.commands import CommandHandler
 from tpfc.app.mavlink.vehicle.param_server import ParamServer
+from tpfc.app.mavlink.vehicle.params import Params
 from tpfc.app.mavlink.vehicle.router import Router
 from tpfc.app.mavlink.vehicle.streams import TelemetryScheduler
-from tpfc.app.scenarios import load_scenario
 
 OK, DENIED, UNSUPPORTED = (
     mavlink.MAV_RESULT_ACCEPTED,

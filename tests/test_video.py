@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tpfc.app.api import run_episode
-from tpfc.app.report.video import VideoWriter
+from tpfc.app.graphics.video import VideoWriter
 
 
 def test_run_writes_a_playable_mp4_of_the_episode(tmp_path: Path) -> None:

@@ -24,16 +24,15 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import REFERENCE, make_policy
+from tpfc.app.domain.scenarios import Scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.experiments.statistics import paired_ratio, summary
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import Scenario
+from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.ilqg import CONVERGED as ILQG_CONVERGED
 
-HEADLINE = ("nmpc", "tpfc")  # the paper's Table I ratio: NMPC's total time over T-PFC's
-REFERENCE = "nmpc"  # costs are compared, paired on the same noise, with NMPC's
+HEADLINE = (REFERENCE.name, "tpfc")  # the paper's Table I ratio: NMPC's total time over T-PFC's
 # NMPC's online time per step over the method's: one episode's, and with the batch's solves averaged in
 ONLINE_RATIOS = {
     "nmpc_over_online": "online_per_step_s",
@@ -88,10 +87,10 @@ def bench(
         } | summary(batch.cost, batch.collided, batch.reached, batch.diverged, batch.replans)
         costs[method] = batch.cost
     for method, row in rows.items():
-        if REFERENCE in costs and method != REFERENCE:
-            ratio, ci = paired_ratio(costs[method], costs[REFERENCE])
+        if REFERENCE.name in costs and method != REFERENCE.name:
+            ratio, ci = paired_ratio(costs[method], costs[REFERENCE.name])
             row |= {"median_ratio": ratio, "median_ratio_ci": list(ci)}
-            reference = rows[REFERENCE]
+            reference = rows[REFERENCE.name]
             for key, online in ONLINE_RATIOS.items():
                 row[key] = reference[online] / row[online]
     out["methods"] = rows

@@ -23,12 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpfc.app.experiments.analysis import Query, groups
+from tpfc.app.experiments.query import Query, groups
 from tpfc.app.experiments.statistics import median_slopes, ranked
 
-# O(ε²) for a law exact to first order, O(ε) for one that is not (the paper's `tpfc` gains: 2 where
-# no control bound is active on the nominal, where they equal the active-set ones, 1 where one is)
-THEORY_SLOPE = {"tpfc-active": 2.0, "tlqr": 1.0, "ilqg": 1.0}
 SPREAD_QUANTILE = 0.9
 
 

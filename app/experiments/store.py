@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tpfc.app.domain.methods import find_method
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS episodes (
     scenario TEXT NOT NULL, method TEXT NOT NULL, eps REAL NOT NULL, seed INTEGER NOT NULL,
@@ -42,6 +44,14 @@ def pack(a: np.ndarray) -> bytes:
 
 def unpack(b: bytes) -> np.ndarray:
     return np.load(io.BytesIO(b), allow_pickle=False)
+
+
+NO_REPLAN = ":no-replan"
+
+
+def stored_name(method: str, replan: bool) -> str:
+    """The method's name in the store: marked when `--no-replan` changes what its episodes are."""
+    return method if replan or find_method(method).solves_every_step else method + NO_REPLAN
 
 
 @dataclass(frozen=True)
@@ -132,7 +142,7 @@ class Store:
             )
 
     def claim_noise(self, scheme: str) -> None:
-        """Tie the store to one noise scheme (`model_plant`): its episodes' draws mean one thing.
+        """Tie the store to one noise scheme (`tpfc.app.plants.model`): its episodes' draws mean one thing.
         The first claim records it (in one statement, so two sweeps starting together agree); a
         store written before schemes were recorded holds independent draws."""
         with self.db:

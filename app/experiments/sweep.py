@@ -7,7 +7,7 @@ parent writes each finished unit to the store at once. Units already stored are 
 killed sweep resumes where it stopped.
 
 The noise is `antithetic` by default: episodes 2k and 2k + 1 of seed s draw ω and −ω from stream
-(s, k) (`model_plant`), which cancels the odd terms of the cost gaps whose mean the fingerprint
+(s, k) (`tpfc.app.plants.model`), which cancels the odd terms of the cost gaps whose mean the fingerprint
 measures; `independent` draws stream (s, k) for episode k, as `tpfc mc` does. A store holds one
 scheme and refuses to be resumed with the other.
 
@@ -33,13 +33,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from tpfc.app.experiments.model_plant import ModelPlant
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import METHODS, find_method, make_policy
+from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.experiments.store import EpisodeRow, NominalRow, Store, pack
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.mavlink.shutdown import SIGNALS, Interrupted
-from tpfc.app.methods import METHODS, find_method, make_policy
-from tpfc.app.scenarios import load_scenario
+from tpfc.app.experiments.store import EpisodeRow, NominalRow, Store, pack, stored_name
+from tpfc.app.plants.model import ModelPlant
+from tpfc.app.runtime.shutdown import SIGNALS, Interrupted
 from tpfc.controllers.policy import Policy
 
 BATCH = 10  # episodes per unit for the vectorised methods (a method that solves every step: 1)
@@ -57,14 +57,6 @@ class Unit:
     episodes: tuple[int, ...]
     replan: bool = True
     antithetic: bool = False
-
-
-NO_REPLAN = ":no-replan"
-
-
-def stored_name(method: str, replan: bool) -> str:
-    """The method's name in the store: marked when `--no-replan` changes what its episodes are."""
-    return method if replan or find_method(method).solves_every_step else method + NO_REPLAN
 
 
 def scenario_digest(path: Path) -> str:

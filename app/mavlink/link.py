@@ -24,7 +24,7 @@ from typing import BinaryIO, Protocol, TextIO
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from tpfc.app import limits
+from tpfc.app.domain import limits
 
 # MAVLink signing timestamps count 10 µs units since 2015-01-01 00:00:00 UTC
 _SIGNING_EPOCH = 1420070400

@@ -18,11 +18,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from tpfc.app.mavlink.sessions import claim
+from tpfc.app.runtime.sessions import claim
 
 if TYPE_CHECKING:
-    from tpfc.app.episode_run import EpisodeRun
-    from tpfc.app.scenarios import Scenario
+    from tpfc.app.domain.scenarios import Scenario
+    from tpfc.app.experiments.episode_run import EpisodeRun
 
 LISTENING = "listening on "
 GRACE_S = 15.0  # the second process may take this long to finish after the first
@@ -58,7 +58,7 @@ def run_linked_episode(
     LinkedRunError if either process fails or the episode ends early."""
     import numpy as np
 
-    from tpfc.app.episode_run import EpisodeRun, LinkStats, NominalPath
+    from tpfc.app.experiments.episode_run import EpisodeRun, LinkStats, NominalPath
     from tpfc.app.experiments.runner import evaluate
 
     out.mkdir(parents=True, exist_ok=True)

@@ -12,22 +12,21 @@ from __future__ import annotations
 import hashlib
 import json
 
-from tpfc.app.kinds import KINDS
-from tpfc.app.scenarios import Scenario
+from tpfc.app.domain.scenarios import Scenario
+from tpfc.app.domain.vehicles import VehicleKind, vehicle_kind
 
 SHAPE, DIGEST = "SCN_SHAPE", "SCN_HASH"
-_KINDS = list(KINDS)
 
 
 def shape(sc: Scenario) -> int:
-    """kind index << 16 | state size << 8 | control count."""
+    """The kind's wire code << 16 | state size << 8 | control count."""
     model = sc.problem.model
-    return _KINDS.index(model.name) << 16 | model.nx << 8 | model.nu
+    return vehicle_kind(model.name).code << 16 | model.nx << 8 | model.nu
 
 
 def describe(code: int) -> str:
-    kind = code >> 16
-    name = _KINDS[kind] if kind < len(_KINDS) else f"kind {kind}"
+    kind = VehicleKind.of_code(code >> 16)
+    name = kind.model if kind is not None else f"kind {code >> 16}"
     return f"a {name} model ({code >> 8 & 0xFF} states, {code & 0xFF} controls)"
 
 

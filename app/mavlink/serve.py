@@ -12,10 +12,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from tpfc.app.limits import check_options
+from tpfc.app.domain.limits import check_options
 from tpfc.app.mavlink.link import COMPANION_ID, VEHICLE_ID, Link, Tlog, parse_address, read_key
-from tpfc.app.mavlink.sessions import claim, claim_beside
-from tpfc.app.mavlink.shutdown import interruptible
+from tpfc.app.runtime.sessions import claim, claim_beside
+from tpfc.app.runtime.shutdown import interruptible
 
 
 def _signing_key(path: Path | None) -> bytes | None:
@@ -30,8 +30,8 @@ def _sim_options(args: argparse.Namespace) -> dict[str, float | None]:
 def serve_vehicle(args: argparse.Namespace) -> None:
     """`tpfc sim`: the options checked, this session's files claimed, the vehicle served. What
     can be checked is checked before PyBullet loads (it prints a line of its own)."""
+    from tpfc.app.domain.scenarios import load_scenario
     from tpfc.app.mavlink.frames import parse_origin
-    from tpfc.app.scenarios import load_scenario
 
     check_options(_sim_options(args))
     key = _signing_key(args.signing_key)
@@ -89,8 +89,8 @@ def serve_companion(args: argparse.Namespace) -> None:
     if address.mode == "udpin":
         print(f"listening on {link.bound}", flush=True)  # before the solver imports: `tpfc run` waits
     link.tlog = Tlog(claim_beside(args.tlog)) if args.tlog else None
-    from tpfc.app.mavlink.companion import Companion, ControlOptions
-    from tpfc.app.scenarios import load_scenario, with_solver
+    from tpfc.app.domain.scenarios import load_scenario, with_solver
+    from tpfc.app.mavlink.companion.episodes import Companion, ControlOptions
 
     opts = ControlOptions(method=args.method, arm=args.arm, episodes=args.episodes, out=args.out)
     try:

@@ -16,7 +16,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 from scipy.spatial.transform import Rotation
 
-from tpfc.app.kinds import VehicleKind
+from tpfc.app.domain.vehicles import VehicleKind
 from tpfc.app.mavlink.frames import Origin, Pose, yaw_enu_to_ned
 
 STATE_ARRAY = "tpfc_x"

@@ -4,7 +4,7 @@ Cut into services the way MAVProxy's modules and MAVSDK's server plugins are: th
 (`router`), the parameter server (`param_server`), the command handler (`commands`), the
 telemetry scheduler (`streams`), the pre-arm check (`prearm`), the arming and failsafe state
 machine (`arming`), the episode recorder (`recorder`) and the mission server
-(`tpfc.app.mavlink.mission`); `core.Vehicle` composes them around the PyBullet plant.
+(`tpfc.app.mavlink.vehicle.mission`); `core.Vehicle` composes them around the PyBullet plant.
 
 Disarmed, the world stands still; arming resets it to the scenario's start and begins an episode
 of N control periods. In lockstep the vehicle advances one period only when the control stamped

@@ -18,7 +18,7 @@ from enum import Enum
 
 import numpy as np
 
-from tpfc.app.mavlink.failsafe import HOVER_S, STOP_S
+from tpfc.app.mavlink.vehicle.failsafe import HOVER_S, STOP_S
 
 Clock = Callable[[], float]  # monotonic seconds
 FRESH_PERIODS = 1.5  # real time: a control this many periods old still drives the next step

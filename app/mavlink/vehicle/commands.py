@@ -16,9 +16,9 @@ from typing import Protocol
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from tpfc.app.kinds import VehicleKind
-from tpfc.app.mavlink.autopilot import OFFBOARD, mode_from_command
+from tpfc.app.domain.vehicles import VehicleKind
 from tpfc.app.mavlink.link import Endpoint, Handler
+from tpfc.app.mavlink.vehicle.autopilot import OFFBOARD, mode_from_command
 from tpfc.app.mavlink.vehicle.streams import TelemetryScheduler
 
 FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 129, 7

@@ -16,26 +16,27 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from tpfc.app.experiments.physics_plant import physics_specs
-from tpfc.app.kinds import vehicle_kind
-from tpfc.app.mavlink import autopilot, scenario_id
-from tpfc.app.mavlink.failsafe import LANDED_Z_M, hold_control
+from tpfc.app.domain.scenarios import Scenario, with_overrides
+from tpfc.app.domain.vehicles import vehicle_kind
+from tpfc.app.mavlink import scenario_id
 from tpfc.app.mavlink.frames import Origin, model_pose
 from tpfc.app.mavlink.link import VEHICLE_ID, Announcer, Endpoint, Link
-from tpfc.app.mavlink.mission import MissionServer
-from tpfc.app.mavlink.params import Params
-from tpfc.app.mavlink.shutdown import held, signal_name
 from tpfc.app.mavlink.telemetry import Snapshot, state_array
+from tpfc.app.mavlink.vehicle import autopilot
 from tpfc.app.mavlink.vehicle.arming import Arming, Cause, Clock, Do
 from tpfc.app.mavlink.vehicle.boot_clock import BootClock
 from tpfc.app.mavlink.vehicle.commands import CommandHandler
+from tpfc.app.mavlink.vehicle.failsafe import LANDED_Z_M, hold_control
+from tpfc.app.mavlink.vehicle.mission import MissionServer
 from tpfc.app.mavlink.vehicle.offboard import ControlInput
 from tpfc.app.mavlink.vehicle.param_server import ParamServer
+from tpfc.app.mavlink.vehicle.params import Params
 from tpfc.app.mavlink.vehicle.prearm import PrearmCheck
 from tpfc.app.mavlink.vehicle.recorder import EpisodeRecorder
 from tpfc.app.mavlink.vehicle.router import Router
 from tpfc.app.mavlink.vehicle.streams import VEHICLE_STREAMS, TelemetryScheduler, heartbeat
-from tpfc.app.scenarios import Scenario, with_overrides
+from tpfc.app.plants.physics import physics_specs
+from tpfc.app.runtime.shutdown import held, signal_name
 from tpfc.physics.plant import PhysicsPlant
 from tpfc.physics.vehicles import Quadrotor
 
@@ -85,8 +86,8 @@ class Vehicle:
         self.announce = Announcer(self._broadcast, "tpfc sim", opts.quiet)
         self.boot = BootClock(clock)  # every time field: simulation time armed, monotonic between
         self.scenario = (scenario_id.shape(sc), scenario_id.digest(sc))
-        self.uid = autopilot.uid(self.kind.name)
-        self.home = model_pose(self.kind.name, sc.problem.x0, sc.problem.x0, self.dt).standing()
+        self.uid = autopilot.uid(self.kind.model)
+        self.home = model_pose(self.kind.model, sc.problem.x0, sc.problem.x0, self.dt).standing()
         self.plant = self._build_plant(sc)
         self.x = self.x_prev = self.plant.reset([opts.seed, 0])
         self.applied = np.zeros(self.nu)
@@ -175,7 +176,7 @@ class Vehicle:
     def _snapshot(self) -> Snapshot:
         """The vehicle now; disarmed or landed the world stands, so it reports no motion or output."""
         vehicle, standing = self.plant.vehicle, not self.arming.armed
-        pose = model_pose(self.kind.name, self.x, self.x_prev, self.dt)
+        pose = model_pose(self.kind.model, self.x, self.x_prev, self.dt)
         rotors = np.asarray(vehicle.speeds) if isinstance(vehicle, Quadrotor) else None
         lo, hi = self.params.bounds()
         return Snapshot(

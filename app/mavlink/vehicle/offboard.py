@@ -14,8 +14,8 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from tpfc.app.mavlink.link import Endpoint, Handler
-from tpfc.app.mavlink.params import Params
 from tpfc.app.mavlink.vehicle.arming import Arming, Verdict
+from tpfc.app.mavlink.vehicle.params import Params
 from tpfc.app.mavlink.vehicle.recorder import EpisodeRecorder
 
 

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import common as mavlink
 
 from tpfc.app.mavlink.link import Announce, Endpoint, Handler
-from tpfc.app.mavlink.params import ParamError, Params
+from tpfc.app.mavlink.vehicle.params import ParamError, Params
 
 REPEAT_S = 5.0
 

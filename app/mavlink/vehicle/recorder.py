@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from tpfc.app.jsonio import write_json
+from tpfc.app.domain.scenarios import Scenario
 from tpfc.app.mavlink.link import Endpoint
-from tpfc.app.mavlink.params import Params
-from tpfc.app.mavlink.sessions import claim
 from tpfc.app.mavlink.vehicle.arming import Clock
-from tpfc.app.scenarios import Scenario
+from tpfc.app.mavlink.vehicle.params import Params
+from tpfc.app.runtime.jsonio import write_json
+from tpfc.app.runtime.sessions import claim
 
 
 @dataclass

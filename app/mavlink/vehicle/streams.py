@@ -12,9 +12,9 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from tpfc.app.mavlink.autopilot import HOLD, LAND, ON_REQUEST, STATUS
 from tpfc.app.mavlink.telemetry import TELEMETRY, Builder, Snapshot, gps_global_origin, state_array
 from tpfc.app.mavlink.vehicle.arming import FAILSAFE_STATES, ArmState
+from tpfc.app.mavlink.vehicle.autopilot import HOLD, LAND, ON_REQUEST, STATUS
 
 Streams = Mapping[int, tuple[Builder, float]]  # message id → (builder, default rate in Hz; 0: off)
 VEHICLE_STREAMS: Streams = {**TELEMETRY, **STATUS}  # what `tpfc sim` sends a ground station

@@ -19,7 +19,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from tpfc.app.kinds import VehicleKind
+from tpfc.app.domain.vehicles import VehicleKind
 from tpfc.app.mavlink import scenario_id
 from tpfc.app.mavlink.frames import Origin
 from tpfc.app.mavlink.link import COMPANION_ID, VEHICLE_ID, Announcer, Link

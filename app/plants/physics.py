@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tpfc.app.kinds import vehicle_kind
-from tpfc.app.scenarios import Scenario, ScenarioError
+from tpfc.app.domain.scenarios import Scenario, ScenarioError
+from tpfc.app.domain.vehicles import vehicle_kind
 from tpfc.physics.plant import PhysicsPlant
 from tpfc.physics.spec import VehicleSpec, WorldSpec
 
@@ -28,7 +28,7 @@ def physics_specs(sc: Scenario, friction: float | None = None) -> tuple[VehicleS
     """The vehicle and world `physics/` builds for a scenario (friction: the world's default μ if None)."""
     pb = sc.problem
     vehicle = VehicleSpec(
-        kind=pb.model.name,
+        vehicle=vehicle_kind(pb.model.name).physics_vehicle(),
         urdf=urdf_path(pb.model.name),
         params=dict(pb.model.params),
         x0=pb.x0.copy(),

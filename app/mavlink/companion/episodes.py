@@ -23,18 +23,18 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from tpfc.app.guessing import scenario_guess
-from tpfc.app.jsonio import write_json
-from tpfc.app.kinds import vehicle_kind
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenarios import Scenario, with_overrides
+from tpfc.app.domain.vehicles import vehicle_kind
 from tpfc.app.mavlink import scenario_id
+from tpfc.app.mavlink.companion.client import LinkTimeoutError, VehicleClient
 from tpfc.app.mavlink.link import Link
-from tpfc.app.mavlink.sessions import claim
-from tpfc.app.mavlink.shutdown import held, signal_name
 from tpfc.app.mavlink.telemetry import STATE_ARRAY
-from tpfc.app.mavlink.vehicle_client import LinkTimeoutError, VehicleClient
-from tpfc.app.methods import make_policy
-from tpfc.app.scenarios import Scenario, with_overrides
-from tpfc.controllers.guess import GuessError
+from tpfc.app.runtime.jsonio import write_json
+from tpfc.app.runtime.sessions import claim
+from tpfc.app.runtime.shutdown import held, signal_name
+from tpfc.controllers.guess.strategies import GuessError
 from tpfc.controllers.planner import PlanningError
 from tpfc.controllers.policy import Policy
 from tpfc.controllers.problem import Problem

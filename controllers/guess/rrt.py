@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tpfc.controllers.guessbase import Candidate, GuessError
+from tpfc.controllers.guess.base import Candidate, GuessError
 from tpfc.controllers.problem import Problem
 
 STEPS_PER_EDGE = 5

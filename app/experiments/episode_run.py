@@ -6,9 +6,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from tpfc.app.domain.initial_guess import reaches_goal
+from tpfc.app.domain.scenarios import Scenario
 from tpfc.app.experiments.runner import Episodes, summarize
-from tpfc.app.guessing import reaches_goal
-from tpfc.app.scenarios import Scenario
 
 
 @dataclass(frozen=True)

@@ -19,11 +19,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tpfc.app.experiments.analysis import EVERYTHING, Query, Selection, fingerprint, table
+from tpfc.app.domain.scenarios import Scenario
+from tpfc.app.experiments.analysis import fingerprint, table
+from tpfc.app.experiments.query import EVERYTHING, Query, Selection
 from tpfc.app.experiments.separation import separations
 from tpfc.app.experiments.store import Store
-from tpfc.app.report.plots import plot_run
-from tpfc.app.scenarios import Scenario
+from tpfc.app.graphics.plots import plot_run
 
 
 def _save(fig: plt.Figure, out: Path, stem: str) -> list[Path]:

@@ -9,7 +9,7 @@ minus the cost `tpfc mc` and `tpfc run` report. Terminated when the goal is reac
 guarded point touches an obstacle; truncated at the scenario's horizon N. Actuator noise ε·σ
 is drawn from the environment's seeded generator.
 
-The ids are registered by `import tpfc` (see `tpfc.app.gym_ids`).
+The ids are registered by `import tpfc` (see `tpfc.app.gym.ids`).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from tpfc.app.experiments.physics_plant import physics_specs
-from tpfc.app.scenarios import Scenario, load_scenario
+from tpfc.app.domain.scenarios import Scenario, load_scenario
+from tpfc.app.plants.physics import physics_specs
 from tpfc.physics.camera import FollowCamera
 from tpfc.physics.plant import PhysicsPlant
 

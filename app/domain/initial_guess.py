@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpfc.app.scenarios import Scenario
+from tpfc.app.domain.scenarios import Scenario
 from tpfc.controllers.problem import Problem
 
 
@@ -53,7 +53,7 @@ def missed_goal(problem: Problem, x: np.ndarray, guess: Guess | None = None) -> 
 def scenario_guess(scenario: Scenario) -> Guess:
     """The cheapest candidate; with `starts` > 1, the optimum of the judged candidate that reaches
     the goal cheapest (the optimum itself, so that the planner's own solve is short)."""
-    from tpfc.controllers.guess import GuessSettings, guess_candidates
+    from tpfc.controllers.guess.strategies import GuessSettings, guess_candidates
     from tpfc.controllers.planner import Planner, PlanningError
 
     start = time.perf_counter()

@@ -7,12 +7,15 @@ class by string, so nothing of PyBullet loads until an environment is made.
 
 from __future__ import annotations
 
-ENV_SCENARIOS = {"tpfc/Car-v0": "car", "tpfc/Trailers-v0": "trailers", "tpfc/Quadrotor-v0": "quadrotor"}
-ENTRY_POINT = "tpfc.app.gym_env:TPFCWorldEnv"
+from tpfc.app.domain.vehicles import VehicleKind
+
+# one id per kind, on the bundled scenario of the kind's name
+ENV_SCENARIOS = {kind.gym_id: kind.model for kind in VehicleKind}
+ENTRY_POINT = "tpfc.app.gym.env:TPFCWorldEnv"
 
 
 def register_envs() -> None:
-    """Register the three ids with Gymnasium if it is installed (later calls change nothing)."""
+    """Register the ids with Gymnasium if it is installed (later calls change nothing)."""
     try:
         import gymnasium
     except ImportError:  # Gymnasium is a dependency, but a stripped environment should still import tpfc

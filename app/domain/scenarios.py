@@ -15,11 +15,12 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from tpfc.app.limits import LIMITS
+from tpfc.app.domain.limits import LIMITS
+from tpfc.app.domain.vehicles import MODELS, vehicle_kind
 from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS
 from tpfc.controllers.costs import Barrier, Cost, StateLimit, periodic_states, point_behind
 from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
-from tpfc.controllers.models import BUILDERS, Model
+from tpfc.controllers.models import Model
 from tpfc.controllers.problem import Problem
 
 Vector = list[float]
@@ -205,9 +206,9 @@ class Scenario:
 
     def _build(self) -> Problem:
         s = self.spec
-        builder = BUILDERS.get(s.model.name)
-        if builder is None:
-            raise ValueError(f"model.name: expected one of {sorted(BUILDERS)}, got {s.model.name!r}")
+        if s.model.name not in MODELS:
+            raise ValueError(f"model.name: expected one of {sorted(MODELS)}, got {s.model.name!r}")
+        builder = vehicle_kind(s.model.name).builder()
         allowed = builder.params
         unknown = set(s.model.params) - allowed
         if unknown:

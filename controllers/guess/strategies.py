@@ -2,7 +2,7 @@
 
 Ipopt converges to a local optimum; with barrier costs the basin depends on which side of each
 obstacle the guess passes. Ground vehicles get the cheapest path through the problem's cost field
-(`pathguess`), on a finer and wider grid if the first finds none, and as a last resort a bounded
+(`cost_field`), on a finer and wider grid if the first finds none, and as a last resort a bounded
 kinodynamic RRT (`rrt`), forward, then reversing, then with another seed; the quadrotor gets a
 hover-state line bent around each ellipsoid. Every strategy is bounded, so a guess either comes
 back or raises a GuessError naming each strategy tried and why it failed.
@@ -16,10 +16,10 @@ from functools import partial
 
 import numpy as np
 
-from tpfc.controllers.guessbase import Candidate, GuessError
-from tpfc.controllers.pathguess import path_candidates
+from tpfc.controllers.guess.base import Candidate, GuessError
+from tpfc.controllers.guess.cost_field import path_candidates
+from tpfc.controllers.guess.rrt import kinodynamic_rrt
 from tpfc.controllers.problem import Problem
-from tpfc.controllers.rrt import kinodynamic_rrt
 
 __all__ = ["Candidate", "GuessError", "GuessSettings", "detour_line", "guess_candidates"]
 

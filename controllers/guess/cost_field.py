@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-from tpfc.controllers.guessbase import Candidate, GuessError
+from tpfc.controllers.guess.base import Candidate, GuessError
 from tpfc.controllers.problem import Problem
 
 NEIGHBOURS = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))  # 16-connected

@@ -1,6 +1,6 @@
 """The vehicle's tunables, served by the MAVLink parameter protocol.
 
-Each parameter has a range (the simulator's tunables from `tpfc.app.limits`, the table the
+Each parameter has a range (the simulator's tunables from `tpfc.app.domain.limits`, the table the
 command line checks too) and a rule for when it may change; a set outside either is refused
 with the reason. Control bounds may be tightened but never widened past the scenario's (the
 URDF's actuators and the planner's problem are sized for them); the control period is the
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpfc.app.limits import LIMITS, Limit
-from tpfc.app.scenarios import Scenario
+from tpfc.app.domain.limits import LIMITS, Limit
+from tpfc.app.domain.scenarios import Scenario
 
 
 @dataclass

@@ -15,7 +15,9 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-KINDS = ("car", "trailers", "quadrotor")
+from tpfc.app.domain.vehicles import MODELS
+
+KINDS = MODELS  # the order seeds each kind's worlds
 
 
 @dataclass(frozen=True)

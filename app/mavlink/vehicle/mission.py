@@ -15,11 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from tpfc.app.kinds import vehicle_kind
+from tpfc.app.domain.scenarios import Scenario, with_overrides
+from tpfc.app.domain.vehicles import vehicle_kind
 from tpfc.app.mavlink.frames import Origin
 from tpfc.app.mavlink.link import Announce, Endpoint, Handler
 from tpfc.app.mavlink.telemetry import goal_item, waypoint_goal
-from tpfc.app.scenarios import Scenario, with_overrides
 
 MAX_MISSION_ITEMS = 64  # the goal is one waypoint; longer uploads are refused, not stored
 UPLOAD_TIMEOUT_S = 5.0  # an upload silent this long is abandoned

@@ -1,0 +1,3 @@
+from tpfc.app.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,109 @@
+"""`tpfc sweep` and `tpfc bench`: the noise sweeps into a store, and Table I."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from tpfc.app.cli.common import (
+    no_replan_option,
+    scenario_of,
+    solver_option,
+    with_null_count,
+    write_json_to,
+)
+from tpfc.app.domain.methods import METHODS
+
+
+def cmd_sweep(args: argparse.Namespace) -> None:
+    from tpfc.app.domain.scenarios import load_scenario
+    from tpfc.app.experiments.query import Selection
+    from tpfc.app.experiments.report import print_report, report
+    from tpfc.app.experiments.store import stored_name
+    from tpfc.app.experiments.sweep import nominal_collides, parse_grid, sweep
+    from tpfc.app.graphics.figures import write_figures
+
+    sc = load_scenario(args.scenario)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    grid = parse_grid(args.eps)
+    start = time.perf_counter()
+    try:
+        progress = sys.stderr.isatty()
+        store = sweep(
+            args.scenario,
+            methods,
+            grid,
+            args.runs,
+            args.store,
+            args.seed,
+            args.workers,
+            args.cluster,
+            progress,
+            not args.no_replan,
+            args.noise,
+        )
+    except KeyboardInterrupt:
+        from tpfc.app.experiments.store import Store
+
+        done = Store(args.store).count()
+        print(
+            f"tpfc: interrupted; {done} episodes are stored in {args.store}: rerun to resume", file=sys.stderr
+        )
+        raise
+    print(
+        f"{sc.name}: {store.count()} episodes in {args.store} ({time.perf_counter() - start:.1f} s this run)"
+    )
+    labels = [stored_name(m, not args.no_replan) for m in methods]
+    selection = Selection(grid, args.seed, args.runs, not nominal_collides(store, args.scenario, labels))
+    rep = report(store, sc.name, methods, not args.no_replan, selection)
+    print_report(rep)
+    write_json_to(args.json, with_null_count(rep | {"seed": args.seed, "runs": args.runs, "eps_grid": grid}))
+    if args.plots:
+        for path in write_figures(store, sc, args.plots, labels, selection):
+            print(f"wrote {path}")
+    store.close()
+
+
+def cmd_bench(args: argparse.Namespace) -> None:
+    from tpfc.app.experiments.bench import bench
+
+    sc, methods = scenario_of(args), args.methods.split(",")
+    result = bench(sc, methods, args.runs, args.eps, args.seed, not args.no_replan)
+    write_json_to(args.json, with_null_count(result))
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add this module's subcommands to the `tpfc` parser."""
+    s = sub.add_parser("sweep", help="methods × noise grid × runs into a resumable SQLite store")
+    s.add_argument("scenario")
+    s.add_argument("--methods", required=True, help=f"comma list of {', '.join(METHODS)}")
+    s.add_argument("--eps", required=True, help="LO:HI:STEP (inclusive) or a comma list")
+    s.add_argument("--runs", type=int, required=True)
+    s.add_argument("--store", type=Path, required=True, help="SQLite file; rerunning resumes it")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--workers", type=int, help="processes (default: one per core)")
+    s.add_argument("--cluster", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
+    s.add_argument("--plots", type=Path, help="directory for the figures (PNG and PDF)")
+    s.add_argument("--json", type=Path, help="write the table and the fingerprint's slopes here")
+    s.add_argument(
+        "--noise",
+        choices=("antithetic", "independent"),  # experiments.sweep.NOISES, without importing it here
+        default="antithetic",
+        help="antithetic: episodes 2k, 2k+1 draw ω and −ω (the mean gaps lose their odd terms; "
+        "--runs even); independent: a stream per episode, as mc (default: %(default)s)",
+    )
+    no_replan_option(s)
+    s.set_defaults(func=cmd_sweep)
+
+    s = sub.add_parser("bench", help="time planning, gains and online control per method")
+    s.add_argument("scenario")
+    solver_option(s)
+    s.add_argument("--methods", default="tpfc,tpfc-active,tlqr,ilqg,nmpc")
+    s.add_argument("--runs", type=int, default=20, help="model episodes per method for the cost statistics")
+    s.add_argument("--eps", type=float, default=0.05)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--json", type=Path)
+    no_replan_option(s)
+    s.set_defaults(func=cmd_bench)

@@ -1,0 +1,1 @@
+"""Process plumbing every face shares: signal handling, numbered session files, strict JSON."""
