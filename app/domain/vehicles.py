@@ -3,7 +3,7 @@
 A kind says which planning model and which PyBullet vehicle it is, its MAVLink wire code and
 HEARTBEAT type, and everything that behaves differently for a flying and a ground vehicle
 (waypoint dimensions, heading index, failsafe, take-off and landing), so no module compares
-model names. The model builder and the physics vehicle are named by import path and loaded when
+model names. The model builder and the physics vehicle are named and loaded when
 first asked for, so that parsing arguments or a link's frames loads neither CasADi nor PyBullet.
 
 Adding a kind is one member here (with a new, never reused wire code), its builder in
@@ -23,8 +23,10 @@ if TYPE_CHECKING:
     from tpfc.physics.protocol import VehicleFactory
 
 
-def _load(path: str) -> Any:
-    module, _, name = path.partition(":")
+MAV_ROVER, MAV_QUADROTOR = mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_QUADROTOR
+
+
+def _load(module: str, name: str) -> Any:
     return getattr(importlib.import_module(module), name)
 
 
@@ -37,8 +39,8 @@ class Traits(NamedTuple):
     position_dims: int
     yaw_index: int
     rigid_body: bool
-    builder: str  # "module:attribute" of the planning model's `Builder`
-    physics: str  # "module:attribute" of the PyBullet vehicle class
+    builder: str  # the planning model's `Builder` in `tpfc.controllers.models`
+    physics: str  # the PyBullet vehicle class in `tpfc.physics.vehicles`
 
 
 class VehicleKind(Enum):
@@ -46,36 +48,12 @@ class VehicleKind(Enum):
     `SCN_SHAPE` a vehicle announces, pinned by a test, never renumbered or reused (0, 1, 2 are
     the codes the first MAVLink release sent, so vehicles and companions of either still agree)."""
 
-    CAR = Traits(
-        code=0,
-        mav_type=mavlink.MAV_TYPE_GROUND_ROVER,
-        airborne=False,
-        position_dims=2,
-        yaw_index=2,
-        rigid_body=False,
-        builder="tpfc.controllers.models:CAR",
-        physics="tpfc.physics.vehicles:GroundVehicle",
-    )
-    TRAILERS = Traits(
-        code=1,
-        mav_type=mavlink.MAV_TYPE_GROUND_ROVER,
-        airborne=False,
-        position_dims=2,
-        yaw_index=2,
-        rigid_body=False,
-        builder="tpfc.controllers.models:TRAILERS",
-        physics="tpfc.physics.vehicles:GroundVehicle",
-    )
-    QUADROTOR = Traits(
-        code=2,
-        mav_type=mavlink.MAV_TYPE_QUADROTOR,
-        airborne=True,
-        position_dims=3,
-        yaw_index=5,
-        rigid_body=True,
-        builder="tpfc.controllers.models:QUADROTOR",
-        physics="tpfc.physics.vehicles:Quadrotor",
-    )
+    # fmt: off
+    #                 code HEARTBEAT type  airborne dims yaw rigid  builder      physics vehicle
+    CAR = Traits(      0,   MAV_ROVER,     False,   2,   2,  False, "CAR",       "GroundVehicle")
+    TRAILERS = Traits( 1,   MAV_ROVER,     False,   2,   2,  False, "TRAILERS",  "GroundVehicle")
+    QUADROTOR = Traits(2,   MAV_QUADROTOR, True,    3,   5,  True,  "QUADROTOR", "Quadrotor")
+    # fmt: on
 
     def __init__(
         self,
@@ -110,12 +88,12 @@ class VehicleKind(Enum):
 
     def builder(self) -> Builder:
         """The planning model's builder and the parameters a scenario may set (loads CasADi)."""
-        builder: Builder = _load(self._builder)
+        builder: Builder = _load("tpfc.controllers.models", self._builder)
         return builder
 
     def physics_vehicle(self) -> VehicleFactory:
         """The PyBullet vehicle class (loads PyBullet)."""
-        factory: VehicleFactory = _load(self._physics)
+        factory: VehicleFactory = _load("tpfc.physics.vehicles", self._physics)
         return factory
 
     @classmethod
