@@ -46,7 +46,7 @@ class Nominal:
 
 @dataclass(frozen=True)
 class MonteCarlo:
-    """Episodes of one method on the noisy model, with the `mc` summary of DESIGN.md."""
+    """Episodes of one method on the noisy model, with the `mc` summary (docs/commands.md)."""
 
     summary: dict[str, object]
     episodes: Episodes

@@ -44,7 +44,7 @@ CONVERGED = ("Solve_Succeeded", *ILQG_CONVERGED)  # an optimum: Ipopt's toleranc
 def bench(
     sc: Scenario, methods: list[str], runs: int, eps: float, seed: int, replan: bool = True
 ) -> dict[str, Any]:
-    """Time each method on `sc` and print the table; the `bench` JSON of DESIGN.md."""
+    """Time each method on `sc` and print the table; the `bench` JSON (docs/commands.md)."""
     pb = sc.problem
     guess = scenario_guess(sc)
     out: dict[str, Any] = {

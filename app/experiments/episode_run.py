@@ -46,7 +46,7 @@ class EpisodeRun:
     link_stats: LinkStats | None = None  # over MAVLink only
 
     def summary(self) -> dict[str, object]:
-        """The `run` JSON of DESIGN.md: the `mc` summary of one episode plus what happened in it."""
+        """The `run` JSON (docs/commands.md): the `mc` summary of one episode plus what happened in it."""
         sc, ep = self.scenario, self.episode
         out: dict[str, object] = {
             "scenario": sc.name,

@@ -91,7 +91,7 @@ def evaluate(
 
 
 def summarize(method: str, eps: float, batch: Episodes, wall_time_s: float) -> dict[str, object]:
-    """The `mc` JSON summary of DESIGN.md: robust statistics over every episode, the lost ones
+    """The `mc` JSON summary (docs/commands.md): robust statistics over every episode, the lost ones
     ranking worst; `costs` per episode (None where the cost is not finite)."""
     stats = summary(batch.cost, batch.collided, batch.reached, batch.diverged, batch.replans)
     return (

@@ -285,7 +285,7 @@ def summary(
     replans: np.ndarray,
     groups: Groups = None,
 ) -> dict[str, object]:
-    """The statistics of one batch of episodes under the keys of the `mc` JSON (DESIGN.md); the
+    """The statistics of one batch of episodes under the keys of the `mc` JSON (docs/commands.md); the
     median's bootstrap resamples `groups` when given (the Wilson intervals treat episodes as
     independent)."""
     median, median_interval = median_ci(cost, groups=groups)

@@ -5,7 +5,7 @@ read these messages as PX4 and ArduPilot send them: AUTOPILOT_VERSION with its c
 PROTOCOL_VERSION, HOME_POSITION (the episode's start), EXTENDED_SYS_STATE, GPS_RAW_INT with a
 fix, VFR_HUD, BATTERY_STATUS and SYSTEM_TIME. The flight mode travels in PX4's custom_mode layout
 (main mode in bits 16–23, sub mode in bits 24–31), which MAVSDK decodes for any autopilot that is
-not ArduPilot: the vehicle stays MAV_AUTOPILOT_GENERIC (DESIGN.md), so neither tool switches on
+not ArduPilot: the vehicle stays MAV_AUTOPILOT_GENERIC (docs/mavlink.md), so neither tool switches on
 PX4's quirks (PX4 parameters, hold-before-arm, PX4 metadata), yet MAVSDK can name every mode.
 """
 
