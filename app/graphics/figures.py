@@ -24,7 +24,7 @@ from tpfc.app.experiments.analysis import fingerprint, table
 from tpfc.app.experiments.query import EVERYTHING, Query, Selection
 from tpfc.app.experiments.separation import separations
 from tpfc.app.experiments.store import Store
-from tpfc.app.graphics.plots import plot_run
+from tpfc.app.graphics.plots import control_label, plot_run
 
 
 def _save(fig: plt.Figure, out: Path, stem: str) -> list[Path]:
@@ -121,7 +121,7 @@ def write_figures(
             (line,) = a.plot(t, controls[..., i].mean(axis=0), label=f"{method} closed loop (mean)")
             if nominal_u is not None:
                 a.plot(t, nominal_u[:, i], ":", color=line.get_color(), label=f"{method} nominal")
-            a.set_ylabel(cname)
+            a.set_ylabel(control_label(cname))
     axes[0, 0].legend(fontsize=7)
     axes[-1, 0].set_xlabel("t [s]")
     axes[0, 0].set_title(f"{name}: nominal and averaged closed-loop controls at ε = {top}")

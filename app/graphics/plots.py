@@ -35,6 +35,16 @@ def _world(ax: plt.Axes, problem: Problem, meshes: list[Path]) -> None:
         ax.fill(foot[:, 0], foot[:, 1], color="0.6", alpha=0.8, lw=0)
 
 
+# axis labels of the bundled models' controls (the models name their controls, not their units)
+CONTROL_UNITS = {"v": "m/s", "omega": "rad/s", "thrust": "N", "tau_x": "N·m", "tau_y": "N·m", "tau_z": "N·m"}
+
+
+def control_label(name: str) -> str:
+    """A control's axis label with its unit, e.g. `v [m/s]`."""
+    unit = CONTROL_UNITS.get(name)
+    return f"{name} [{unit}]" if unit else name
+
+
 def plot_run(
     problem: Problem,
     meshes: list[Path],
@@ -83,7 +93,7 @@ def plot_run(
             cax.plot(t, driven_u[..., i].mean(axis=0), "--", label="closed loop (mean)")
         cax.axhline(problem.u_lower[i], color="0.5", lw=0.8, ls=":")
         cax.axhline(problem.u_upper[i], color="0.5", lw=0.8, ls=":")
-        cax.set_ylabel(name)
+        cax.set_ylabel(control_label(name))
         if i == 0:
             cax.legend(fontsize=7)
     cax.set_xlabel("t [s]")
