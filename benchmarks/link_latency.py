@@ -1,6 +1,7 @@
 """The MAVLink link's cost: control-loop latency and lockstep episode wall time vs in-process.
 
 Run: python benchmarks/link_latency.py [--scenarios car,trailers,quadrotor] [--eps 0.05] [--repeats 2]
+                                      [--json F]
 For each scenario, in one run of this script: the episode over MAVLink (`tpfc run`: vehicle and
 companion processes, lockstep, loopback) and the same episode in this process (policy and
 PyBullet plant, no link). Latency is measured at the vehicle, from sending a state to receiving
@@ -19,10 +20,11 @@ import time
 from pathlib import Path
 
 from tpfc.app.domain.initial_guess import scenario_guess
-from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.physics import SinglePhysics
+from tpfc.app.runtime.jsonio import write_json
 
 
 def linked(name: str, eps: float, out: Path) -> dict[str, float]:
@@ -55,8 +57,7 @@ def linked(name: str, eps: float, out: Path) -> dict[str, float]:
 def in_process(name: str, eps: float) -> dict[str, float]:
     start = time.perf_counter()
     sc = load_scenario(name)
-    policy = make_policy(sc, "tpfc-active", scenario_guess(sc))
-    policy.plan(sc.problem.x0)
+    policy = planned_policy(sc, "tpfc-active", scenario_guess(sc))
     plant = SinglePhysics(sc, eps, 0)
     t0 = time.perf_counter()
     run_episodes(sc.problem, policy, plant, [0])
@@ -69,7 +70,9 @@ def main() -> None:
     parser.add_argument("--scenarios", default="car,trailers,quadrotor")
     parser.add_argument("--eps", type=float, default=0.05)
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--json", type=Path, help="write the table here")
     args = parser.parse_args()
+    table = {}
     print(
         f"{'scenario':10s} {'steps':>5s} {'latency median':>15s} {'p99':>8s} {'episode link':>13s} "
         f"{'in-process':>11s} {'ratio':>6s} {'command link':>13s} {'in-process':>11s}"
@@ -85,6 +88,18 @@ def main() -> None:
             f"{link['latency_p99_ms']:5.2f} ms {link['episode_s']:11.2f} s {local['episode_s']:9.2f} s "
             f"{ratio:5.2f}x {min(r['total_s'] for r in runs):11.2f} s {local['total_s']:9.2f} s"
         )
+        table[name] = {
+            "steps": link["steps"],
+            "latency_median_ms": link["latency_median_ms"],
+            "latency_p99_ms": link["latency_p99_ms"],
+            "episode_link_s": link["episode_s"],
+            "episode_in_process_s": local["episode_s"],
+            "ratio": ratio,
+            "command_link_s": min(r["total_s"] for r in runs),
+            "command_in_process_s": local["total_s"],
+        }
+    if args.json is not None:
+        write_json(args.json, {"eps": args.eps, "repeats": args.repeats, "scenarios": table}, indent=1)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,8 @@ from pathlib import Path
 
 from pymavlink import mavutil
 
+from tpfc.app.runtime.jsonio import write_json
+
 
 def rss_mb(pid: int) -> float:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -150,7 +152,7 @@ def main() -> None:
             result["soak"] = soaked
             print(f"soak: {json.dumps({k: v for k, v in soaked.items() if k != 'samples'})}")
     if args.json is not None:
-        args.json.write_text(json.dumps(result, indent=1))
+        write_json(args.json, result, indent=1)
 
 
 if __name__ == "__main__":

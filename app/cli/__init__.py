@@ -10,9 +10,9 @@ import argparse
 import sys
 from collections.abc import Callable
 
-from tpfc.app.cli import episodes, experiments, planning
+from tpfc.app.cli import episodes, experiments, planning, reproduce
 
-COMMANDS = (planning, episodes, experiments)  # in the order `tpfc --help` lists them
+COMMANDS = (planning, episodes, experiments, reproduce)  # in the order `tpfc --help` lists them
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,1 @@
+"""`tpfc reproduce`: every published result is a named experiment whose data make its page."""

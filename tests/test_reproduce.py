@@ -1,0 +1,265 @@
+"""`tpfc reproduce`: results files render to pages, `--check` catches a hand-edited number, and a
+cheap experiment runs end to end (a real `tpfc plan` subprocess) into a temporary docs folder."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tpfc.app.cli import main
+from tpfc.app.reproduce.check import check
+from tpfc.app.reproduce.experiments import EXPERIMENTS
+from tpfc.app.reproduce.machine import checkout
+from tpfc.app.reproduce.records import Column, Command, Experiment, Figure, Table
+from tpfc.app.reproduce.render import page, write_pages
+from tpfc.app.reproduce.runner import Run, reproduce
+from tpfc.app.reproduce.values import lookup, number
+from tpfc.app.runtime.jsonio import write_json
+
+ROOT = Path(__file__).resolve().parents[1]
+KEYS = {"experiment", "command", "commit", "date", "machine", "result"}
+
+
+def record(name: str, result: Any) -> dict[str, Any]:
+    """A results file as `reproduce` writes it, around a hand-built result."""
+    return {
+        "experiment": name,
+        "command": [["tpfc", "sweep", "quadrotor", "--runs", "2"]],
+        "commit": {"sha": "0123456789abcdef0123456789abcdef01234567", "dirty": False},
+        "date": "2026-12-20T12:00:00+00:00",
+        "machine": {
+            "cpu": "Test CPU",
+            "cores": 2,
+            "os": "Linux",
+            "python": "3.11.7",
+            "packages": {"numpy": "2.4.6"},
+            "load_average": [0.5, 0.5, 0.5],
+        },
+        "wall_s": 12.0,
+        "figures": [],
+        "result": result,
+    }
+
+
+def fit(slope: float, lo: float, hi: float, gaps: list[float]) -> dict[str, Any]:
+    return {"slope": slope, "ci": [lo, hi], "eps": [0.02, 0.04], "gap": gaps, "clean_episodes": [200, 198]}
+
+
+def sweep_result(tpfc_active: float = 4.2811) -> dict[str, Any]:
+    """The shape of `tpfc sweep --json`, with made-up numbers."""
+    rows = [
+        {"method": m, "eps": e, "runs": 200, "cost_median": 2200.0 + e, "cost_median_ci": [2190.0, 2210.0]}
+        | ({"median_ratio": r, "median_ratio_ci": [r - 0.009, r + 0.009]} if m != "nmpc" else {})
+        | {"collision_rate": 0.0, "collision_rate_ci": [0.0, 0.0188], "goal_rate": 1.0}
+        | {"goal_rate_ci": [0.981, 1.0], "diverged_rate": 0.0}
+        for m, r in (("tpfc-active", 1.0004), ("tlqr", 1.0301), ("nmpc", 1.0))
+        for e in (0.02, 0.1)
+    ]
+    return {
+        "table": rows,
+        "slopes": {
+            "tpfc-active": fit(tpfc_active, tpfc_active - 0.22, tpfc_active + 0.1538, [0.0141, 0.249]),
+            "tlqr": fit(2.5912, 2.42, 2.73, [4.55, 22.3]),
+        },
+        "paper_claim_slope": {"tpfc-active": 3.0, "tlqr": 2.0},
+        "separation": {
+            "tpfc-active": {"slope": 1.96, "ci": [1.92, 2.02], "spread": [2.1, 2.1], "episodes": 200}
+        },
+        "theory_separation_slope": {"tpfc-active": 2.0},
+        "throughput": {"nmpc": {"episodes": 1000, "worker_s": 657.9, "episodes_per_s": 1.52}},
+    }
+
+
+def test_values_follow_paths_filters_and_quotients() -> None:
+    result = sweep_result()
+    assert lookup(result, "table[method=tlqr,eps=0.1].median_ratio") == 1.0301
+    assert lookup(result, "slopes.tpfc-active.ci.1") == pytest.approx(4.4349)
+    assert lookup(result, "slopes.tlqr.gap.1/slopes.tlqr.gap.0") == pytest.approx(22.3 / 4.55)
+    assert number([4.0612, 4.4349], ".2f") == "[4.06, 4.43]"
+    assert number(0.0224e-3, ".4f*1e3") == "0.0224"
+    assert (number(None), number(True), number([200, 198, 196], "d")) == ("—", "yes", "200, 198, 196")
+
+
+def test_a_page_shows_the_results_numbers_formatted() -> None:
+    text = page(EXPERIMENTS["fingerprint-quadrotor"], record("fingerprint-quadrotor", sweep_result()))
+    assert "| tpfc-active | 4.28 [4.06, 4.43] | 3.0 | 200, 198 |" in text  # slope, interval, claim
+    assert "| tlqr | 2.59 [2.42, 2.73] | 2.0 | 200, 198 |" in text
+    assert "| tpfc-active | 1.96 [1.92, 2.02] | 2.0 | 2.1, 2.1 | 200 |" in text  # the states
+    assert "| method | ε = 0.02 | ε = 0.04 |" in text and "| tlqr | 4.55 | 22.3 |" in text  # gaps per ε
+    assert "| tlqr | 0.1 | 200 | 2200.1 [2190, 2210] | 1.0301 [1.0211, 1.0391] |" in text
+    assert "| nmpc | 0.02 | 200 | 2200.02 [2190, 2210] | — |" in text  # no ratio to itself
+    assert "| nmpc | 1000 | 657.9 | 1.52 |" in text
+    assert "`0123456789ab` (clean)" in text and "2026-12-20T12:00:00+00:00" in text and "Test CPU" in text
+    assert "tpfc sweep quadrotor --runs 2" in text and "Provisional" not in text
+
+
+def test_the_claims_table_renders_measured_cells_and_verdicts(tmp_path: Path) -> None:
+    results = tmp_path / "docs" / "results"
+    for name in ("fingerprint-quadrotor", "fingerprint-trailers-paper", "fingerprint-car-paper"):
+        write_json(results / f"{name}.json", record(name, sweep_result()))
+    write_pages(results, EXPERIMENTS)
+    index = (results / "index.md").read_text()
+    assert "ε^4.28 [4.06, 4.43] on the quadrotor" in index
+    assert "[fingerprint-quadrotor](fingerprint-quadrotor.md)" in index
+    assert "**confirmed** on all three systems" in index  # every lower bound above 3
+    assert "1.030 [1.021, 1.039] on the quadrotor at ε = 0.1 without" in index
+    write_json(results / "fingerprint-car-paper.json", record("fingerprint-car-paper", sweep_result(3.1)))
+    write_pages(results, EXPERIMENTS)
+    index = (results / "index.md").read_text()
+    assert "**confirmed** on the quadrotor, trailers-paper; not resolved on car-paper (ε ≤ 0.004)" in index
+
+
+def consistent_docs(tmp_path: Path) -> Path:
+    docs = tmp_path / "docs"
+    name = "fingerprint-quadrotor"
+    write_json(docs / "results" / f"{name}.json", record(name, sweep_result()), indent=1)
+    write_pages(docs / "results", EXPERIMENTS)
+    marker = f"<!-- r:{name}:slopes.tpfc-active.slope:.2f -->4.28<!-- /r -->"
+    syntax = f"`<!-- r:{name}:slopes.tlqr.slope:.2f -->9.99<!-- /r -->`"  # documented, not read
+    (tmp_path / "README.md").write_text(f"# T-PFC Sim\n\nT-PFC's gap goes as ε^{marker}.\n\n{syntax}\n")
+    return docs
+
+
+def test_check_passes_on_consistent_pages(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    docs = consistent_docs(tmp_path)
+    assert check(docs, EXPERIMENTS) == []
+    assert main(["reproduce", "--check", "--docs", str(docs)]) == 0
+    assert "agrees" in capsys.readouterr().out
+
+
+def test_check_names_the_page_and_number_of_a_hand_edited_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    docs = consistent_docs(tmp_path)
+    page_path = docs / "results" / "fingerprint-quadrotor.md"
+    text = page_path.read_text()
+    page_path.write_text(text.replace("| tlqr | 2.59 [2.42, 2.73]", "| tlqr | 2.49 [2.42, 2.73]"))
+    assert main(["reproduce", "--check", "--docs", str(docs)]) == 1
+    err = capsys.readouterr().err
+    line = text.splitlines().index(next(x for x in text.splitlines() if x.startswith("| tlqr | 2.59"))) + 1
+    assert (
+        f"{page_path}:{line}: the page says 2.49 where its data (fingerprint-quadrotor.json) give 2.59" in err
+    )
+
+
+def test_check_names_the_readme_line_of_a_wrong_tagged_number(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    docs = consistent_docs(tmp_path)
+    readme = tmp_path / "README.md"
+    readme.write_text(readme.read_text().replace("-->4.28<!--", "-->4.31<!--"))
+    assert main(["reproduce", "--check", "--docs", str(docs)]) == 1
+    err = capsys.readouterr().err
+    assert f"{readme}:3: the page says 4.31 where fingerprint-quadrotor.json gives 4.28" in err
+    readme.write_text("<!-- r:soak:car.soak.episodes:d -->200<!-- /r -->\n")  # not measured here
+    problems = check(docs, EXPERIMENTS)
+    assert [str(p) for p in problems] == [f"{readme}:1: soak:car.soak.episodes:d: there is no soak.json"]
+
+
+def test_check_catches_a_page_missing_or_left_from_an_older_result(tmp_path: Path) -> None:
+    docs = consistent_docs(tmp_path)
+    (docs / "results" / "soak.md").unlink()
+    name = "fingerprint-quadrotor"
+    write_json(docs / "results" / f"{name}.json", record(name, sweep_result(4.5)))  # page not re-rendered
+    problems = [str(p) for p in check(docs, EXPERIMENTS)]
+    assert f"{docs / 'results' / 'soak.md'}:0: missing: `tpfc reproduce --render` writes it" in problems
+    assert any(
+        "fingerprint-quadrotor.md" in p and "says 4.28 where" in p and "give 4.50" in p for p in problems
+    )
+
+
+def test_list_shows_every_experiment_its_commands_and_time(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["reproduce", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert len(EXPERIMENTS) >= 8
+    for name, exp in EXPERIMENTS.items():
+        assert f"{name}  (about {exp.minutes:g} min on 2 cores)" in out
+    assert (
+        "tpfc sweep quadrotor --methods tpfc-active,tpfc,tlqr,ilqg,nmpc --eps 0.02:0.1:0.02 --runs 120" in out
+    )
+    assert "python benchmarks/soak.py --scenario car --episodes 200" in out
+    assert "clean commit of main" in out
+
+
+PLAN = Experiment(
+    name="plan-quadrotor",
+    title="One quadrotor plan",
+    commands=(
+        Command(("plan", "quadrotor", "--json", "{json}", "--plot", "{out}/q.png"), omit=("x", "u", "K")),
+    ),
+    minutes=0.1,
+    summary="A test-only experiment.",
+    tables=(Table("", (Column("cost", "cost", ".6g"), Column("iterations", "iterations", "d"))),),
+    figures=(Figure("q.png", "the nominal"),),
+)
+
+
+def test_a_cheap_experiment_runs_end_to_end(tmp_path: Path) -> None:
+    results = tmp_path / "docs" / "results"
+    registry = {PLAN.name: PLAN}
+    written = reproduce(Run(PLAN, tmp_path / "out", results, checkout(), registry))
+    rec = json.loads(written.read_text())
+    assert written == results / "plan-quadrotor.json" and set(rec) >= KEYS
+    assert rec["command"] == [["tpfc", "plan", "quadrotor", "--json", f"{tmp_path}/out/plan-quadrotor.json",
+                               "--plot", f"{tmp_path}/out/q.png"]]  # fmt: skip
+    assert len(rec["commit"]["sha"]) == 40 and isinstance(rec["commit"]["dirty"], bool)
+    assert rec["machine"]["cores"] == os.cpu_count()
+    assert {"numpy", "scipy", "casadi", "pybullet", "pymavlink", "trimesh"} <= set(rec["machine"]["packages"])
+    assert rec["result"]["scenario"] == "quadrotor" and rec["result"]["status"] == "Solve_Succeeded"
+    assert "x" not in rec["result"] and "G0" in rec["result"]  # the trajectories are left out
+    assert (results / "figs" / "plan-quadrotor" / "q.png").stat().st_size > 1000
+    text = (results / "plan-quadrotor.md").read_text()
+    assert f"| {rec['result']['cost']:.6g} | {rec['result']['iterations']} |" in text
+    assert "![the nominal](figs/plan-quadrotor/q.png)" in text
+    assert check(tmp_path / "docs", registry) == []
+    assert not list(results.rglob("*.tmp"))
+
+
+SLOW_SCRIPT = """
+import sys, time
+from pathlib import Path
+Path(sys.argv[1]).write_text("{}")
+Path(sys.argv[2]).touch()
+time.sleep(60)
+"""
+
+INTERRUPTED = """
+import sys
+from pathlib import Path
+from tpfc.app.reproduce.records import Command, Experiment
+from tpfc.app.reproduce.runner import Run, reproduce
+root = Path(sys.argv[1])
+exp = Experiment("slow", "Slow", (Command(("{json}", "{out}/started"), script="slow.py"),), 1.0, "")
+reproduce(Run(exp, root / "out", root / "docs" / "results", root, {"slow": exp}))
+"""
+
+
+def test_an_interrupt_leaves_the_published_files_as_they_were(tmp_path: Path) -> None:
+    (tmp_path / "slow.py").write_text(SLOW_SCRIPT)
+    results = tmp_path / "docs" / "results"
+    write_json(results / "slow.json", {"old": True})
+    proc = subprocess.Popen(
+        [sys.executable, "-c", INTERRUPTED, str(tmp_path)], start_new_session=True, stderr=subprocess.PIPE
+    )
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "out" / "started").exists():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and b"KeyboardInterrupt" in err
+    assert json.loads((results / "slow.json").read_text()) == {"old": True}
+    assert sorted(p.name for p in results.iterdir()) == ["slow.json"]  # no page, no temporary
+
+
+def test_the_committed_results_pages_agree_with_their_data() -> None:
+    problems = check(ROOT / "docs", EXPERIMENTS)
+    assert problems == [], "\n".join(map(str, problems))
