@@ -38,7 +38,7 @@ def nominals() -> Experiment:
             )
             for s in scenarios
         ),
-        minutes=1.0,
+        minutes=0.5,
         summary="The optimal nominal of each bundled scenario, planned once by `tpfc plan` with its "
         "scenario's default solver: its cost, the solver's iterations and time, the initial guess's "
         "time and whether the plan ends inside the goal tolerance. Times are one run's on a shared "
