@@ -257,7 +257,7 @@ def link_latency() -> Experiment:
         name="link-latency",
         title="The MAVLink link's cost",
         commands=(Command(("--repeats", "3", "--json", "{json}"), script="benchmarks/link_latency.py"),),
-        minutes=1.5,
+        minutes=2.0,
         summary="Per scenario, a lockstep episode over MAVLink on loopback (`tpfc run`: vehicle and "
         "companion processes) against the same episode in one process. Latency is measured at the "
         "vehicle, from sending a state to receiving the control stamped for it; episode time is arming "
