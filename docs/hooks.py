@@ -6,7 +6,8 @@
 * Equations (pymdownx.arithmatex, generic mode) become MathML at build time, which browsers render
   natively: the site loads no script or font from anywhere else.
 * The MAVLink page's parameter table is rendered from the vehicle's own parameter table, and the
-  architecture page's package layout from the modules' docstrings.
+  architecture page's package layout, like the development page's lists of test files and
+  benchmarks, from the modules' own docstrings.
 * mkdocstrings finds modules by their folder's name, and this repository's root is the `tpfc`
   package: a temporary folder with a `tpfc` link to the root is put on the search path.
 """
@@ -32,6 +33,7 @@ _INLINE = re.compile(r'<span class="arithmatex">\\\((.+?)\\\)</span>', re.DOTALL
 _BLOCK = re.compile(r'<div class="arithmatex">\\\[(.+?)\\\]</div>', re.DOTALL)
 PARAMS_MARKER = "<!-- tpfc:mavlink-params -->"
 LAYOUT_MARKER = "<!-- tpfc:package-layout -->"
+FOLDER_MARKER = re.compile(r"<!-- tpfc:modules (?P<folder>[\w/]+) (?P<pattern>[\w*.]+) -->")
 LAYERS = ("controllers", "physics", "app")
 _SENTENCE = re.compile(r"(.+?[.!?])(?:\s|$)", re.DOTALL)
 _link_dir: Path | None = None
@@ -81,14 +83,25 @@ def mavlink_params() -> str:
     return "\n".join(lines) + "\n"
 
 
-def _summary(path: Path) -> str:
-    """The first sentence of a module's docstring ("—" without one)."""
+def _summary(path: Path, sentence: bool = True) -> str:
+    """The first sentence (or paragraph) of a module's docstring ("—" without one)."""
     doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8")))
     if not doc:
         return "—"
     paragraph = " ".join(doc.split("\n\n")[0].split())
-    match = _SENTENCE.match(paragraph)
+    match = _SENTENCE.match(paragraph) if sentence else None
     return (match[1] if match else paragraph).replace("|", r"\|")
+
+
+def module_table(match: re.Match[str]) -> str:
+    """The modules of a folder matching a pattern, each with its docstring's first paragraph."""
+    folder = ROOT / match["folder"]
+    modules = sorted(folder.glob(match["pattern"]))
+    if not modules:
+        raise ValueError(f"{match[0]}: no module matches")
+    lines = ["| file | what it covers |", "|---|---|"]
+    lines += [f"| `{m.name}` | {_summary(m, sentence=False)} |" for m in modules]
+    return "\n".join(lines) + "\n"
 
 
 def package_layout() -> str:
@@ -116,7 +129,7 @@ def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
         markdown = markdown.replace(PARAMS_MARKER, mavlink_params())
     if LAYOUT_MARKER in markdown:
         markdown = markdown.replace(LAYOUT_MARKER, package_layout())
-    return markdown
+    return FOLDER_MARKER.sub(module_table, markdown)
 
 
 def _mathml(match: re.Match[str], display: str) -> str:
