@@ -130,7 +130,7 @@ def consistent_docs(tmp_path: Path) -> Path:
 
 def test_check_passes_on_consistent_pages(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     docs = consistent_docs(tmp_path)
-    assert check(docs, EXPERIMENTS) == []
+    assert check(docs, EXPERIMENTS).problems == []
     assert main(["reproduce", "--check", "--docs", str(docs)]) == 0
     assert "agrees" in capsys.readouterr().out
 
@@ -160,8 +160,23 @@ def test_check_names_the_readme_line_of_a_wrong_tagged_number(
     err = capsys.readouterr().err
     assert f"{readme}:3: the page says 4.31 where fingerprint-quadrotor.json gives 4.28" in err
     readme.write_text("<!-- r:soak:car.soak.episodes:d -->200<!-- /r -->\n")  # not measured here
-    problems = check(docs, EXPERIMENTS)
-    assert [str(p) for p in problems] == [f"{readme}:1: soak:car.soak.episodes:d: there is no soak.json"]
+    found = check(docs, EXPERIMENTS)
+    assert found.problems == []  # a number of an experiment not measured yet is unchecked, not wrong
+    assert [str(p) for p in found.pending] == [f"{readme}:1: 200 is unchecked: soak is not measured yet"]
+    readme.write_text("<!-- r:fingerprint-quadrotor:slopes.nmpc.slope:.2f -->1<!-- /r -->\n")
+    assert [p.message for p in check(docs, EXPERIMENTS).problems] == [
+        "fingerprint-quadrotor:slopes.nmpc.slope:.2f: not in fingerprint-quadrotor.json (no key 'nmpc')"
+    ]
+
+
+def test_render_writes_the_tagged_numbers_afresh(tmp_path: Path) -> None:
+    docs = consistent_docs(tmp_path)
+    readme = tmp_path / "README.md"
+    stale = readme.read_text().replace("-->4.28<!--", "-->4.04<!--")
+    readme.write_text(stale)
+    assert main(["reproduce", "--render", "--docs", str(docs)]) == 0
+    assert readme.read_text() == stale.replace("-->4.04<!--", "-->4.28<!--")  # the inline code stays
+    assert check(docs, EXPERIMENTS).problems == []
 
 
 def test_check_catches_a_page_missing_or_left_from_an_older_result(tmp_path: Path) -> None:
@@ -169,7 +184,7 @@ def test_check_catches_a_page_missing_or_left_from_an_older_result(tmp_path: Pat
     (docs / "results" / "soak.md").unlink()
     name = "fingerprint-quadrotor"
     write_json(docs / "results" / f"{name}.json", record(name, sweep_result(4.5)))  # page not re-rendered
-    problems = [str(p) for p in check(docs, EXPERIMENTS)]
+    problems = [str(p) for p in check(docs, EXPERIMENTS).problems]
     assert f"{docs / 'results' / 'soak.md'}:0: missing: `tpfc reproduce --render` writes it" in problems
     assert any(
         "fingerprint-quadrotor.md" in p and "says 4.28 where" in p and "give 4.50" in p for p in problems
@@ -219,7 +234,7 @@ def test_a_cheap_experiment_runs_end_to_end(tmp_path: Path) -> None:
     text = (results / "plan-quadrotor.md").read_text()
     assert f"| {rec['result']['cost']:.6g} | {rec['result']['iterations']} |" in text
     assert "![the nominal](figs/plan-quadrotor/q.png)" in text
-    assert check(tmp_path / "docs", registry) == []
+    assert check(tmp_path / "docs", registry).problems == []
     assert not list(results.rglob("*.tmp"))
 
 
@@ -261,5 +276,5 @@ def test_an_interrupt_leaves_the_published_files_as_they_were(tmp_path: Path) ->
 
 
 def test_the_committed_results_pages_agree_with_their_data() -> None:
-    problems = check(ROOT / "docs", EXPERIMENTS)
+    problems = check(ROOT / "docs", EXPERIMENTS).problems
     assert problems == [], "\n".join(map(str, problems))

@@ -17,7 +17,7 @@ PUBLICATION = (
 def cmd_reproduce(args: argparse.Namespace) -> None:
     from tpfc.app.reproduce.experiments import EXPERIMENTS
     from tpfc.app.reproduce.machine import checkout, results_dir
-    from tpfc.app.reproduce.render import default_out, planned_commands, write_pages
+    from tpfc.app.reproduce.render import default_out, planned_commands
 
     if args.list:
         for name, exp in EXPERIMENTS.items():
@@ -30,15 +30,19 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     if args.check:
         from tpfc.app.reproduce.check import check
 
-        problems = check(folder.parent, EXPERIMENTS)
-        for problem in problems:
+        found = check(folder.parent, EXPERIMENTS)
+        for problem in found.problems:
             print(f"tpfc: {problem}", file=sys.stderr)
-        if problems:
-            raise RuntimeError(f"{len(problems)} pages or numbers disagree with their results files")
+        for pending in found.pending:
+            print(f"tpfc: note: {pending}", file=sys.stderr)
+        if found.problems:
+            raise RuntimeError(f"{len(found.problems)} pages or numbers disagree with their results files")
         print(f"{folder}: every page and tagged number agrees with its results file")
         return
     if args.render:
-        for path in write_pages(folder, EXPERIMENTS):
+        from tpfc.app.reproduce.runner import publish
+
+        for path in publish(folder, EXPERIMENTS):
             print(f"wrote {path}")
         return
     if args.name not in EXPERIMENTS:
@@ -70,7 +74,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="exit 1, naming the page and the number, if a results page or a tagged number in README.md "
         "or docs/ disagrees with its results file",
     )
-    what.add_argument("--render", action="store_true", help="re-render every results page from its file")
+    what.add_argument(
+        "--render",
+        action="store_true",
+        help="re-render every results page from its file, and the numbers tagged in README.md and docs/",
+    )
     s.add_argument(
         "--out", type=Path, help="the run's folder, kept for resuming (default: out/reproduce/NAME)"
     )

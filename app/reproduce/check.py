@@ -3,43 +3,24 @@
 Two kinds of page carry numbers. The results pages are re-rendered from their results files and
 compared line by line with what is committed: a hand edit of a table, a results file updated
 without its page, a page gone missing. Hand-written pages (README.md and every other page under
-docs/) tag each number they quote from a result with a marker,
-
-    <!-- r:fingerprint-quadrotor:slopes.tpfc-active.slope:.2f -->4.28<!-- /r -->
-
-(experiment, path into its result, format: `values.Reference`), and the check writes the tagged
-number afresh from the results file and compares. A marker written inside inline code (right
-after a backtick) documents the syntax and is not read. Each problem names the page, the line and
-the number.
+docs/) tag each number they quote from a result (`markers.py`), and the check writes the tagged
+number afresh from its results file and compares. Each problem names the page, the line and the
+number.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import zip_longest
 from pathlib import Path
-from typing import Any
 
+from tpfc.app.reproduce.markers import Problem, check_markers, tagged_pages
 from tpfc.app.reproduce.records import Experiment
 from tpfc.app.reproduce.render import INDEX, load_results, rendered
-from tpfc.app.reproduce.values import PathError, Reference
 
-MARKER = re.compile(r"(?<!`)<!-- r:(\S+) -->(.*?)<!-- /r -->")
 NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[+-]?\d+)?")
-
-
-@dataclass(frozen=True)
-class Problem:
-    """A number (or a page) that disagrees with its data."""
-
-    page: Path
-    line: int
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.page}:{self.line}: {self.message}"
 
 
 def _difference(page: Path, have: str, want: str, source: str) -> Problem:
@@ -81,49 +62,16 @@ def check_pages(folder: Path, experiments: Mapping[str, Experiment]) -> list[Pro
     return problems
 
 
-def _markers(path: Path) -> Iterator[tuple[int, str, str]]:
-    for n, line in enumerate(path.read_text().splitlines(), 1):
-        for m in MARKER.finditer(line):
-            yield n, m.group(1), m.group(2)
+@dataclass(frozen=True)
+class Findings:
+    """What `--check` found: numbers and pages that disagree, and tagged numbers not checkable yet."""
+
+    problems: list[Problem]
+    pending: list[Problem]
 
 
-def check_markers(files: list[Path], results: Mapping[str, Mapping[str, Any]]) -> list[Problem]:
-    """Every tagged number of these pages against its results file."""
-    problems = []
-    for path in files:
-        for n, text, shown in _markers(path):
-            try:
-                ref = Reference.parse(text)
-            except ValueError as err:
-                problems.append(Problem(path, n, str(err)))
-                continue
-            if ref.experiment not in results:
-                problems.append(Problem(path, n, f"{ref}: there is no {ref.experiment}.json"))
-                continue
-            try:
-                want = ref.render(results)
-            except PathError as err:
-                problems.append(Problem(path, n, f"{ref}: not in {ref.experiment}.json ({err})"))
-                continue
-            if shown != want:
-                problems.append(
-                    Problem(
-                        path, n, f"the page says {shown} where {ref.experiment}.json gives {want} ({ref})"
-                    )
-                )
-    return problems
-
-
-def tagged_pages(docs: Path) -> list[Path]:
-    """The hand-written pages: the README beside docs/, and every page under docs/ but the results'."""
-    readme = docs.parent / "README.md"
-    pages = [readme] if readme.is_file() else []
-    results = docs / "results"
-    return pages + sorted(p for p in docs.rglob("*.md") if not p.is_relative_to(results))
-
-
-def check(docs: Path, experiments: Mapping[str, Experiment]) -> list[Problem]:
+def check(docs: Path, experiments: Mapping[str, Experiment]) -> Findings:
     """Every problem of the results pages under `docs/results` and of the tagged numbers."""
     folder = docs / "results"
-    results = load_results(folder, experiments)
-    return check_pages(folder, experiments) + check_markers(tagged_pages(docs), results)
+    problems, pending = check_markers(tagged_pages(docs), load_results(folder, experiments))
+    return Findings(check_pages(folder, experiments) + problems, pending)

@@ -8,7 +8,8 @@ itself (a sweep stores what it finished and resumes from its store on the next r
 runner writes nothing until every command has succeeded. The outputs go to the run's folder
 (`--out`, by default `out/reproduce/NAME` in the checkout, which git ignores), where a sweep's
 store stays between runs; the results file, the figures and the pages are written atomically
-(a temporary beside each, then a rename) with SIGINT and SIGTERM held until they are done.
+(a temporary beside each, then a rename) with SIGINT and SIGTERM held until they are done, and
+the numbers tagged in README.md and docs/ (`markers.py`) are written afresh from the data.
 """
 
 from __future__ import annotations
@@ -28,8 +29,9 @@ from typing import Any
 from tqdm import tqdm
 
 from tpfc.app.reproduce.machine import commit, machine
+from tpfc.app.reproduce.markers import tagged_pages, update_markers
 from tpfc.app.reproduce.records import Command, Experiment
-from tpfc.app.reproduce.render import write_pages
+from tpfc.app.reproduce.render import load_results, write_pages
 from tpfc.app.reproduce.values import PathError, lookup
 from tpfc.app.runtime.jsonio import write_json
 from tpfc.app.runtime.shutdown import Interrupted, held
@@ -144,6 +146,13 @@ def _copy(source: Path, target: Path) -> None:
     tmp.replace(target)
 
 
+def publish(results: Path, experiments: Mapping[str, Experiment]) -> list[Path]:
+    """Render every results page from its data and write the tagged numbers of the hand-written
+    pages (README.md beside docs/, docs/**) afresh; the files written."""
+    pages = write_pages(results, experiments)
+    return pages + update_markers(tagged_pages(results.parent), load_results(results, experiments))
+
+
 def reproduce(run: Run) -> Path:
     """Run the experiment's commands and write its results file, figures and every page; the
     results file's path."""
@@ -187,5 +196,5 @@ def reproduce(run: Run) -> Path:
         for source, file, _ in figures:
             _copy(source, run.results / file)
         write_json(target, record, indent=1)
-        write_pages(run.results, run.experiments)
+        publish(run.results, run.experiments)
     return target
