@@ -239,10 +239,10 @@ def test_a_cheap_experiment_runs_end_to_end(tmp_path: Path) -> None:
 
 
 SLOW_SCRIPT = """
-import sys, time
+import os, sys, time
 from pathlib import Path
 Path(sys.argv[1]).write_text("{}")
-Path(sys.argv[2]).touch()
+Path(sys.argv[2]).write_text(str(os.getpid()))
 time.sleep(60)
 """
 
@@ -251,26 +251,36 @@ import sys
 from pathlib import Path
 from tpfc.app.reproduce.records import Command, Experiment
 from tpfc.app.reproduce.runner import Run, reproduce
+from tpfc.app.runtime.shutdown import interruptible
 root = Path(sys.argv[1])
 exp = Experiment("slow", "Slow", (Command(("{json}", "{out}/started"), script="slow.py"),), 1.0, "")
-reproduce(Run(exp, root / "out", root / "docs" / "results", root, {"slow": exp}))
+with interruptible():
+    reproduce(Run(exp, root / "out", root / "docs" / "results", root, {"slow": exp}))
 """
 
 
-def test_an_interrupt_leaves_the_published_files_as_they_were(tmp_path: Path) -> None:
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupt_leaves_the_published_files_as_they_were(tmp_path: Path, signum: int) -> None:
+    """Ctrl-C signals the terminal's whole group; SIGTERM (systemd, docker) this process alone,
+    which passes it on: either way the command stops and nothing is published."""
     (tmp_path / "slow.py").write_text(SLOW_SCRIPT)
     results = tmp_path / "docs" / "results"
     write_json(results / "slow.json", {"old": True})
     proc = subprocess.Popen(
         [sys.executable, "-c", INTERRUPTED, str(tmp_path)], start_new_session=True, stderr=subprocess.PIPE
     )
-    deadline = time.monotonic() + 60
-    while not (tmp_path / "out" / "started").exists():
+    started, deadline = tmp_path / "out" / "started", time.monotonic() + 60
+    while not (started.exists() and started.read_text()):
         assert proc.poll() is None and time.monotonic() < deadline, proc.stderr
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group
+    if signum == signal.SIGINT:
+        os.killpg(proc.pid, signum)
+    else:
+        os.kill(proc.pid, signum)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode != 0 and b"KeyboardInterrupt" in err
+    assert proc.returncode == 1 and b"Interrupted" in err  # the exception, uncaught outside the CLI
+    with pytest.raises(ProcessLookupError):
+        os.kill(int(started.read_text()), 0)  # the command is gone, not orphaned
     assert json.loads((results / "slow.json").read_text()) == {"old": True}
     assert sorted(p.name for p in results.iterdir()) == ["slow.json"]  # no page, no temporary
 

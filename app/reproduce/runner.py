@@ -37,6 +37,7 @@ from tpfc.app.runtime.jsonio import write_json
 from tpfc.app.runtime.shutdown import Interrupted, held
 
 LOG_TAIL = 20  # lines of a failed command's output repeated on stderr
+STOP_S = 30.0  # how long an interrupted command may take to stop before it is signalled again
 
 
 @dataclass(frozen=True)
@@ -85,17 +86,22 @@ class Run:
 
 
 def _wait(proc: subprocess.Popen[bytes]) -> int:
-    """The child's exit status; on an interrupt, the child gets the signal too and is waited for."""
+    """The child's exit status. On an interrupt the child stops too: Ctrl-C reached it already
+    (the terminal signals the whole group), so it gets time to stop by itself (a sweep stores
+    what it has) before the signal is passed on; SIGTERM, sent to this process alone, is passed
+    on at once."""
     try:
         return proc.wait()
     except KeyboardInterrupt as err:
         signum = err.signum if isinstance(err, Interrupted) else signal.SIGINT
-        try:  # Ctrl-C reached the child already: give it a moment to stop by itself
-            proc.wait(timeout=2)
+        if signum == signal.SIGTERM:
+            proc.send_signal(signum)
+        try:
+            proc.wait(timeout=STOP_S)
         except subprocess.TimeoutExpired:
             proc.send_signal(signum)
             try:
-                proc.wait(timeout=60)
+                proc.wait(timeout=STOP_S)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
