@@ -67,6 +67,11 @@ class Column:
     each: str | None = None
 
 
+def label(header: str) -> Column:
+    """The column of a row's key (the first `*` of `Table.rows`)."""
+    return Column(header, "$0", "")
+
+
 @dataclass(frozen=True)
 class Table:
     """A table of the result: one row per value `rows` reaches (`*` wildcards expand)."""

@@ -1,0 +1,100 @@
+"""The experiments that run a script of benchmarks/: PyBullet's speed, the link's, the soak."""
+
+from __future__ import annotations
+
+from tpfc.app.reproduce.records import Column, Command, Experiment, Table, label
+
+
+def realtime_factor() -> Experiment:
+    return Experiment(
+        name="realtime-factor",
+        title="PyBullet's real-time factor",
+        commands=(Command(("--repeats", "5", "--json", "{json}"), script="benchmarks/realtime_factor.py"),),
+        minutes=0.5,
+        summary="Each vehicle replays its scenario's nominal controls in PyBullet DIRECT mode at the "
+        "world's substep rate: simulated seconds per wall second and per CPU second of the process "
+        "(best of 5; the CPU figure is the steadier on a shared machine), and the contact points the "
+        "vehicle holds per control period.",
+        tables=(
+            Table(
+                "vehicles.*",
+                (
+                    label("vehicle"),
+                    Column("sim s", "sim_s", ".1f"),
+                    Column("wall s", "wall_s", ".3f"),
+                    Column("real-time factor (wall)", "realtime_factor_wall", ".0f"),
+                    Column("real-time factor (CPU)", "realtime_factor_cpu", ".0f"),
+                    Column("contact points per period", "contacts", ".1f"),
+                ),
+            ),
+        ),
+    )
+
+
+def link_latency() -> Experiment:
+    return Experiment(
+        name="link-latency",
+        title="The MAVLink link's cost",
+        commands=(Command(("--repeats", "3", "--json", "{json}"), script="benchmarks/link_latency.py"),),
+        minutes=2.0,
+        summary="Per scenario, a lockstep episode over MAVLink on loopback (`tpfc run`: vehicle and "
+        "companion processes) against the same episode in one process. Latency is measured at the "
+        "vehicle, from sending a state to receiving the control stamped for it; episode time is arming "
+        "to the last step; command time is the whole `tpfc run` against planning and episode in one "
+        "process. Best of 3 each, ε = 0.05, seed 0.",
+        tables=(
+            Table(
+                "scenarios.*",
+                (
+                    label("scenario"),
+                    Column("steps", "steps", "d"),
+                    Column("latency median ms", "latency_median_ms", ".2f"),
+                    Column("p99 ms", "latency_p99_ms", ".2f"),
+                    Column("episode over link s", "episode_link_s", ".2f"),
+                    Column("in process s", "episode_in_process_s", ".2f"),
+                    Column("ratio", "ratio", ".2f"),
+                    Column("`tpfc run` s", "command_link_s", ".2f"),
+                    Column("in process s", "command_in_process_s", ".2f"),
+                ),
+            ),
+        ),
+    )
+
+
+def soak() -> Experiment:
+    runs = (("car", "200"), ("trailers", "5"), ("quadrotor", "5"))
+    return Experiment(
+        name="soak",
+        title="Soak: many lockstep episodes of one vehicle and one companion",
+        commands=tuple(
+            Command(
+                ("--scenario", s, "--episodes", k, "--json", "{json}"),
+                script="benchmarks/soak.py",
+                key=s,
+                omit=("soak.samples",),
+            )
+            for s, k in runs
+        ),
+        minutes=6.0,
+        summary="One `tpfc sim --lockstep` and one `tpfc control --arm` on loopback, no ground station, "
+        "running K episodes (ε = 0, seed 0), with resident memory (VmRSS) and file sizes sampled every "
+        "second: flat memory and a constant disk cost per episode are what a long-running vehicle needs.",
+        tables=(
+            Table(
+                "*.soak",
+                (
+                    label("scenario"),
+                    Column("episodes", "episodes", "d"),
+                    Column("vehicle exit", "vehicle_exit", "d"),
+                    Column("wall s", "wall_s", ".0f"),
+                    Column("vehicle MB after the first", "vehicle_rss_mb.after_first", ".1f"),
+                    Column("vehicle MB last", "vehicle_rss_mb.last", ".1f"),
+                    Column("vehicle MB max", "vehicle_rss_mb.max", ".1f"),
+                    Column("companion MB after the first", "companion_rss_mb.after_first", ".1f"),
+                    Column("companion MB max", "companion_rss_mb.max", ".1f"),
+                    Column("tlog KB / episode", "tlog_bytes_per_episode", ".0f*1e-3"),
+                    Column("records KB / episode", "record_bytes_per_episode", ".0f*1e-3"),
+                ),
+            ),
+        ),
+    )
