@@ -9,8 +9,9 @@ from pathlib import Path
 
 PUBLICATION = (
     "Results for publication come from a clean commit of main: a run on a tree with uncommitted "
-    "changes is recorded as dirty and its page marked provisional. A sweep resumes the store in its "
-    "--out folder: delete the folder for a fresh measurement."
+    "changes to the code (docs/ and README.md aside) is recorded as dirty and its page marked "
+    "provisional. A sweep resumes the store in its --out folder: delete the folder for a fresh "
+    "measurement."
 )
 
 

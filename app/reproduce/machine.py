@@ -31,6 +31,7 @@ PACKAGES = (
     "gymnasium",
 )
 RESULTS = Path("docs") / "results"  # the results pages, relative to the checkout
+DOCUMENTATION = ("docs", "README.md")  # what a run may write, and no code reads
 
 
 def checkout() -> Path | None:
@@ -54,7 +55,7 @@ def results_dir(docs: Path | None) -> Path:
 
 @dataclass(frozen=True)
 class Commit:
-    """`git rev-parse HEAD`, and whether the tree had uncommitted changes outside the results."""
+    """`git rev-parse HEAD`, and whether the tree had uncommitted changes outside the documentation."""
 
     sha: str | None
     dirty: bool | None
@@ -70,13 +71,14 @@ def _git(root: Path, *args: str) -> str:
 
 
 def commit(root: Path | None) -> Commit:
-    """The commit the code runs from; the results folder itself does not make the tree dirty
-    (a run writes it)."""
+    """The commit the code runs from, and whether the code differs from it: the documentation
+    (docs/ and README.md) does not count, since a run itself writes the results pages and the
+    numbers tagged in the README."""
     if root is None:
         return Commit(None, None)
     try:
         sha = _git(root, "rev-parse", "HEAD")
-        changes = _git(root, "status", "--porcelain", "--", ".", f":(exclude){RESULTS.as_posix()}")
+        changes = _git(root, "status", "--porcelain", "--", ".", *(f":(exclude){p}" for p in DOCUMENTATION))
     except (OSError, subprocess.SubprocessError):
         return Commit(None, None)
     return Commit(sha, bool(changes))
