@@ -15,7 +15,7 @@ import statistics
 import time
 
 from tpfc.app.domain.initial_guess import scenario_guess
-from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant
@@ -36,9 +36,8 @@ def main() -> None:
     for name in args.scenarios.split(","):
         sc = load_scenario(name)
         pb = sc.problem
-        policy = make_policy(sc, "tpfc-active", scenario_guess(sc))
+        policy = planned_policy(sc, "tpfc-active", scenario_guess(sc))
         assert isinstance(policy, Replanning)
-        policy.plan(pb.x0)
         policy.rule = ReplanRule(threshold=0.0)
         walls, cpus = [], []
         for _ in range(args.repeats):

@@ -20,7 +20,7 @@ import numpy as np
 
 import tpfc.controllers.rti as rti
 from tpfc.app.domain.initial_guess import scenario_guess
-from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant
@@ -32,8 +32,7 @@ RESIDUALS = ("res_g_max", "res_b_max", "res_d_max", "res_m_max")
 def costs(scenario: str, method: str, eps: float, runs: int) -> np.ndarray:
     """Incurred costs of episodes 0 … runs − 1 (antithetic noise, seed 0), no replanning."""
     sc = load_scenario(scenario)
-    policy = make_policy(sc, method, scenario_guess(sc), replan=False)
-    policy.plan(sc.problem.x0)
+    policy = planned_policy(sc, method, scenario_guess(sc), replan=False)
     plant = ModelPlant(sc.problem, eps, 0, antithetic=True)
     return run_episodes(sc.problem, policy, plant, list(range(runs))).cost
 

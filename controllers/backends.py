@@ -41,7 +41,7 @@ def _unified_status(stats: dict[str, Any], max_iter: int) -> str:
     return str(stats["unified_return_status"])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Backend:
     """How to build and read one solver: its CasADi plugin, options for a cold and a warm start."""
 
@@ -55,7 +55,7 @@ class Backend:
     stagewise: bool = False  # needs CasADi's detection of the stages in the constraint Jacobian
 
     def build(
-        self, nlp: dict[str, ca.SX], warm: bool, tol: float, max_iter: int, extra: Options
+        self, nlp: dict[str, ca.SX], warm: bool, *, tol: float, max_iter: int, extra: Options
     ) -> ca.Function:
         """A compiled solver for `nlp`, with the tolerance and iteration cap every backend takes."""
         opts = {**self.cold, **(self.warm if warm else {}), "tol": tol, "max_iter": max_iter, **extra}

@@ -20,7 +20,7 @@ from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid
 from tpfc.controllers.models import Model
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Barrier:
     """One exponential barrier: an ellipsoid, its sharpness ρ, scale Γ and the point it guards.
 
@@ -42,7 +42,7 @@ class Barrier:
         return self.ellipsoid.level(p) < 1.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class StateLimit:
     """A soft box on one state, as the paper treats state constraints: an exponential penalty
     `Γ exp(ρ ((x_i − mid) / half)² − ρ)`, equal to Γ on the limit and steep beyond it."""
@@ -58,7 +58,7 @@ class StateLimit:
         return ((x[self.index] - mid) / half) ** 2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Cost:
     """Weights and barriers of the optimal control problem; all matrices are dense."""
 
@@ -110,7 +110,7 @@ class Cost:
         return ca.Function("terminal", [x], [ca.mtimes([e.T, self.W_f, e]) + self.barrier_sum(model, x)])
 
 
-def point_behind(model: Model, name: str, of: str, heading: str, behind: float) -> Model:
+def point_behind(model: Model, name: str, *, of: str, heading: str, behind: float) -> Model:
     """The model with one more point, `behind` metres behind point `of` along the heading state
     `heading` (a planar model): the authors' trailer barriers guard such points."""
     x = ca.SX.sym("x", model.nx)

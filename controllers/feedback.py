@@ -46,10 +46,10 @@ class AffineFeedback:
         return self._control(t, X - self._x[:, t])
 
     def _control(self, t: int, dx: np.ndarray) -> np.ndarray:
-        """The law for the deviations dx (M, n) from the nominals at t (min/max: a third of
-        np.clip's per-call overhead on a single vehicle's step, the same result)."""
+        """The law for the deviations dx (M, n) from the nominals at t, clipped by `Problem.clip`
+        (made cheap for this per-step call on a single vehicle)."""
         u = self._u[:, t] + np.einsum("mij,mj->mi", self._K[:, t], dx)
-        return np.minimum(np.maximum(u, self.problem.u_lower), self.problem.u_upper)
+        return self.problem.clip(u)
 
     def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray | None:
         """No replanning rule: None."""
@@ -58,4 +58,9 @@ class AffineFeedback:
     def stats(self) -> PolicyStats:
         """The offline times; no episode replans."""
         none = np.zeros(self._episodes, dtype=int)
-        return PolicyStats(none, none.copy(), self.nominal.solve_time_s, self.gain_time_s)
+        return PolicyStats(
+            replans=none,
+            replan_failures=none.copy(),
+            plan_time_s=self.nominal.solve_time_s,
+            gain_time_s=self.gain_time_s,
+        )

@@ -50,7 +50,7 @@ class NotOptimalError(PlanningError):
     """Gains asked for about a plan that is not an optimum (not `Solve_Succeeded`)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Gains:
     """Feedback about one nominal, valid for t ≥ t0: K (N, m, n), P (N+1, n, n), G (N+1, n)."""
 
@@ -72,10 +72,15 @@ class Gains:
     def indefinite_nodes(self) -> list[int]:
         return [int(t) for t in np.flatnonzero(self.indefinite)]
 
-    def predicted_cost_to_go(self, t: int, dx: np.ndarray) -> np.ndarray:
-        """Second-order prediction `J̄_t + G_t δx + ½ δxᵀ P_t δx` for a batch δx (M, n)."""
-        quad = 0.5 * np.einsum("mi,ij,mj->m", dx, self.P[t], dx)
-        return self.cost_to_go[t] + dx @ self.G[t] + quad
+
+def predicted_change(G: np.ndarray, half_P: np.ndarray, dx: np.ndarray) -> np.ndarray:
+    """`G_t δx + ½ δxᵀ P_t δx`, the second-order change of the cost-to-go at deviations δx (M, n)
+    from the nominal, for co-states G (M, n) and halved Hessians ½P (M, n, n) (one per episode, or
+    one of each broadcast over the batch): the replanning rule's prediction, evaluated on every
+    step of an episode, so it is one product `δx · (½P δx + G)` of matmuls with ½P halved by the
+    caller once per nominal rather than per step."""
+    quad = half_P @ dx[..., None]
+    return (dx[..., None, :] @ (quad + G[..., None]))[..., 0, 0]
 
 
 class GainComputer:
@@ -93,14 +98,14 @@ class GainComputer:
         self._first = ca.Function("first", [x, u], [A, B, Lx, Lxx, Lux, Luu, ca.gradient(ell, u)]).map(N)
         term = problem.terminal(x)
         self.terminal_derivatives = ca.Function("term_d", [x], [ca.gradient(term, x), ca.hessian(term, x)[0]])
-        self._step = self._backward_step(x, u, F, A, B, (Lx, Lxx, Lux, Luu))
+        self._step = self._backward_step(x, u, F, A=A, B=B, stage=(Lx, Lxx, Lux, Luu))
         lengths = {-(-N * j // LENGTHS) for j in range(1, LENGTHS + 1)}
         self._tails = {k: self._step.mapaccum("backward", k, 2) for k in lengths}
         self._shape = (N, n, m)
 
     @staticmethod
     def _backward_step(
-        x: ca.SX, u: ca.SX, F: ca.SX, A: ca.SX, B: ca.SX, stage: tuple[ca.SX, ...]
+        x: ca.SX, u: ca.SX, F: ca.SX, *, A: ca.SX, B: ca.SX, stage: tuple[ca.SX, ...]
     ) -> ca.Function:
         """(G_{t+1}, P_{t+1}, x_t, u_t, fed mask) -> (G_t, P_t, K_t, Q_uu,t): Proposition 1 at one node."""
         n, m = x.shape[0], u.shape[0]
@@ -174,4 +179,6 @@ class GainComputer:
         stage = pb.stage_costs(x[:N], u)
         stage[:t0] = 0.0
         ctg = np.r_[np.cumsum(stage[::-1])[::-1], 0.0] + pb.terminal_costs(x[N : N + 1])[0]
-        return Gains(K, P, G, ctg, active, t0, variant, min_eig)
+        return Gains(
+            K=K, P=P, G=G, cost_to_go=ctg, active=active, t0=t0, variant=variant, min_eigenvalue=min_eig
+        )

@@ -23,6 +23,7 @@ its own iterations.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,9 +38,10 @@ LAMBDA_FACTOR, LAMBDA_MIN, LAMBDA_MAX = 1.6, 1e-6, 1e10
 ALPHAS = 10.0 ** np.linspace(0, -3, 11)
 TOL_FUN, TOL_GRAD, Z_MIN = 1e-7, 1e-4, 0.0
 CONVERGED = ("gradient", "tolerance")  # the stopping reasons that mean a local optimum
+Law = Callable[[int, np.ndarray], np.ndarray]  # (t, states (B, n)) -> controls (B, m) before clipping
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ILQGResult:
     """iLQG's converged trajectory x (N+1, n), u (N, m), its feedback K (N, m, n), and how it stopped."""
 
@@ -54,7 +56,7 @@ class ILQGResult:
 
 
 def box_qp(
-    H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray, x0: np.ndarray, iters: int = 100
+    H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray, *, x0: np.ndarray, iters: int = 100
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """min ½xᵀHx + gᵀx on lower ≤ x ≤ upper by projected Newton; (x, free mask), None if H_ff ⋡ 0."""
     x = np.clip(x0, lower, upper)
@@ -97,14 +99,25 @@ class ILQG:
         self.problem, self.max_iter = problem, max_iter
         self.derivatives = GainComputer(problem)
 
-    def rollout(self, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """Trajectories for a batch of control sequences U (B, N, m) -> (B, N+1, n)."""
-        B, N = U.shape[:2]
-        X = np.empty((B, N + 1, len(x0)))
+    def rollout(self, x0: np.ndarray, batch: int, law: Law) -> tuple[np.ndarray, np.ndarray]:
+        """`batch` trajectories from x0 under a feedback law, its controls clipped to the bounds:
+        states (B, N+1, n) and controls (B, N, m)."""
+        pb = self.problem
+        X = np.empty((batch, pb.N + 1, pb.model.nx))
+        U = np.empty((batch, pb.N, pb.model.nu))
         X[:, 0] = x0
-        for t in range(N):
-            X[:, t + 1] = self.problem.step(X[:, t], U[:, t])
-        return X
+        for t in range(pb.N):
+            U[:, t] = pb.clip(law(t, X[:, t]))
+            X[:, t + 1] = pb.step(X[:, t], U[:, t])
+        return X, U
+
+    def forward(
+        self, x0: np.ndarray, trajectory: tuple[np.ndarray, np.ndarray], k: np.ndarray, K: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Every step size α of the line search at once: the roll-outs of u_t + α k_t + K_t (x − x_t)
+        about the current trajectory (x, u)."""
+        x, u = trajectory
+        return self.rollout(x0, len(ALPHAS), lambda t, X: u[t] + ALPHAS[:, None] * k[t] + (X - x[t]) @ K[t].T)
 
     def _backward(
         self, x: np.ndarray, u: np.ndarray, lam: float
@@ -124,7 +137,7 @@ class ILQG:
             Vreg = Vxx + lam * np.eye(n)
             Quu = Luu[t] + B[t].T @ Vreg @ B[t]
             Qux = Lux[t] + B[t].T @ Vreg @ A[t]
-            solved = box_qp(Quu, Qu, pb.u_lower - u[t], pb.u_upper - u[t], k[min(t + 1, N - 1)])
+            solved = box_qp(Quu, Qu, pb.u_lower - u[t], pb.u_upper - u[t], x0=k[min(t + 1, N - 1)])
             if solved is None:
                 return None
             k[t], free = solved
@@ -146,13 +159,9 @@ class ILQG:
         pb = self.problem
         A, B = self.derivatives.expand(x_guess, u_guess)[:2]
         n, m = pb.model.nx, pb.model.nu
-        K = lqr_gains(A, B, 100 * np.eye(n), np.eye(m), 100 * np.eye(n))
-        x, u = np.empty_like(x_guess), np.empty_like(u_guess)
-        x[0] = x0
-        for t in range(pb.N):
-            u[t] = pb.clip(u_guess[t] + K[t] @ (x[t] - x_guess[t]))
-            x[t + 1] = pb.step(x[t][None], u[t][None])[0]
-        return x, u
+        K = lqr_gains(A, B, Q=100 * np.eye(n), R=np.eye(m), Qf=100 * np.eye(n))
+        X, U = self.rollout(x0, 1, lambda t, X: u_guess[t] + K[t] @ (X[0] - x_guess[t]))
+        return X[0], U[0]
 
     def solve(self, x0: np.ndarray, guess: tuple[np.ndarray, np.ndarray]) -> ILQGResult:
         """From the planner's initial guess (x, u), tracked into a feasible first trajectory."""
@@ -179,13 +188,7 @@ class ILQG:
             if grad < TOL_GRAD and lam < 1e-5:
                 K, reason = K_new, "gradient"
                 break
-            # all step sizes at once: a batch of forward passes with the new feedback
-            U = np.empty((len(ALPHAS), *u.shape))
-            X = np.empty((len(ALPHAS), *x.shape))
-            X[:, 0] = x0
-            for t in range(pb.N):
-                U[:, t] = pb.clip(u[t] + ALPHAS[:, None] * k[t] + (X[:, t] - x[t]) @ K_new[t].T)
-                X[:, t + 1] = pb.step(X[:, t], U[:, t])
+            X, U = self.forward(x0, (x, u), k, K_new)
             with np.errstate(all="ignore"):
                 costs = pb.trajectory_cost(X, U)
             expected = -ALPHAS * (dV[0] + ALPHAS * dV[1])
@@ -209,7 +212,16 @@ class ILQG:
         final = self._backward(x, u, 0.0)  # the converged trajectory's gains, unregularised
         if final is not None:
             K = final[1]
-        return ILQGResult(x, u, K, cost, it, reason in CONVERGED, reason, time.perf_counter() - start)
+        return ILQGResult(
+            x=x,
+            u=u,
+            K=K,
+            cost=cost,
+            iterations=it,
+            converged=reason in CONVERGED,
+            reason=reason,
+            time_s=time.perf_counter() - start,
+        )
 
 
 class ILQGPolicy(AffineFeedback):
@@ -240,9 +252,16 @@ class ILQGPolicy(AffineFeedback):
         backward pass's K the gains; the planning time counts both solves."""
         start = self.planner.solve(x0, guess=self.guess)
         r = self.solver.solve(x0, (start.x, start.u))  # its gains come with its solve: gain_time_s stays 0
-        n = self.problem.model.nx
-        solve_s = start.solve_time_s + r.time_s
         plan = Plan(
-            r.x, r.u, 0, r.cost, r.reason, r.iterations, solve_s, np.zeros(n), np.zeros_like(r.u), "ilqg"
+            x=r.x,
+            u=r.u,
+            t0=0,
+            cost=r.cost,
+            status=r.reason,
+            iterations=r.iterations,
+            solve_time_s=start.solve_time_s + r.time_s,
+            lam_g=np.zeros(self.problem.model.nx),
+            lam_u=np.zeros_like(r.u),
+            solver="ilqg",
         )
         self._set_nominal(plan, r.K)

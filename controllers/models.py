@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Model:
     """A discrete control-affine model with named states, controls and barrier points."""
 
@@ -53,6 +53,7 @@ def make_model(
     states: tuple[str, ...],
     controls: tuple[str, ...],
     dt: float,
+    *,
     drift: Callable[[ca.SX], ca.SX],
     input_matrix: Callable[[ca.SX], ca.SX],
     points: dict[str, Callable[[ca.SX], ca.SX]],
@@ -94,10 +95,10 @@ def car(dt: float, L: float = 0.335) -> Model:
         ("x", "y", "theta", "phi"),
         ("v", "omega"),
         dt,
-        drift,
-        input_matrix,
-        {"car": lambda x: x[0:2]},
-        {"L": L},
+        drift=drift,
+        input_matrix=input_matrix,
+        points={"car": lambda x: x[0:2]},
+        params={"L": L},
     )
 
 
@@ -132,10 +133,10 @@ def trailers(dt: float, L: float = 0.5, d1: float = 1.0, d2: float = 1.0) -> Mod
         ("x", "y", "theta", "phi", "theta1", "theta2"),
         ("v", "omega"),
         dt,
-        drift,
-        input_matrix,
-        {"car": lambda x: x[0:2], "trailer1": trailer(0), "trailer2": trailer(1)},
-        {"L": L, "d1": d1, "d2": d2},
+        drift=drift,
+        input_matrix=input_matrix,
+        points={"car": lambda x: x[0:2], "trailer1": trailer(0), "trailer2": trailer(1)},
+        params={"L": L, "d1": d1, "d2": d2},
         hitches=((2, 4), (4, 5)),  # car–trailer 1, trailer 1–trailer 2
     )
 
@@ -211,10 +212,10 @@ def quadrotor(dt: float, **overrides: float) -> Model:
         states,
         ("thrust", "tau_x", "tau_y", "tau_z"),
         dt,
-        drift,
-        input_matrix,
-        {"body": lambda x: x[0:3]},
-        prm,
+        drift=drift,
+        input_matrix=input_matrix,
+        points={"body": lambda x: x[0:3]},
+        params=prm,
     )
 
 

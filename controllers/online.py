@@ -7,6 +7,7 @@ A failed solve is counted, never raised: the episode carries on with the plan it
 from __future__ import annotations
 
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Protocol, TypeVar
 
@@ -52,25 +53,26 @@ class OnlineSolves:
     def stats(self, replans: np.ndarray, plan_time_s: float, gain_time_s: float = 0.0) -> PolicyStats:
         """The policy's statistics, `replans` being what it counts as one."""
         return PolicyStats(
-            replans,
-            self.failures.copy(),
-            plan_time_s,
-            gain_time_s,
-            self.time_s,
-            self.iterations.copy(),
-            int(self.attempts.sum()),
+            replans=replans,
+            replan_failures=self.failures.copy(),
+            plan_time_s=plan_time_s,
+            gain_time_s=gain_time_s,
+            replan_time_s=self.time_s,
+            iterations=self.iterations.copy(),
+            solves=int(self.attempts.sum()),
         )
 
 
-class OwnPlanner:
+class OwnPlanner(ABC):
     """A policy that plans its nominal with a planner of its own, from its guess, and then adopts it
     (T-PFC and T-LQR replan with that planner, NMPC re-solves every step with it)."""
 
     planner: Planner
     guess: tuple[np.ndarray, np.ndarray]
 
+    @abstractmethod
     def adopt(self, nominal: Plan) -> None:
-        raise NotImplementedError
+        """Follow a nominal (solved by `plan`, or elsewhere by a policy sharing this planner)."""
 
     def build(self) -> None:
         """Compile the planner's solvers: the cold one for `plan`, the warm one for online re-solves."""

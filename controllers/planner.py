@@ -50,7 +50,7 @@ class PlanningError(RuntimeError):
         self.status = status
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Plan:
     """A solved nominal from time t0: x (N+1, n), u (N, m); entries before t0 are padding."""
 
@@ -87,6 +87,7 @@ class Planner:
         self,
         problem: Problem,
         solver: str = DEFAULT_SOLVER,
+        *,
         tol: float = 1e-8,
         max_iter: int = 3000,
         options: Options | None = None,
@@ -111,7 +112,9 @@ class Planner:
 
     def _build(self, warm: bool) -> ca.Function:
         cap = self._iteration_cap(warm)
-        return self._backend(warm).build(self.transcription.nlp, warm, self.tol, cap, self.options)
+        return self._backend(warm).build(
+            self.transcription.nlp, warm, tol=self.tol, max_iter=cap, extra=self.options
+        )
 
     def build(self) -> None:
         """Compile both solvers now (the cold one plans, the warm one replans), so that no solve's

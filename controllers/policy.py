@@ -15,7 +15,7 @@ import numpy as np
 from tpfc.controllers.planner import Plan
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PolicyStats:
     """A policy's counters after a batch: per-episode arrays (M,) and its solver times in seconds."""
 
@@ -83,6 +83,7 @@ class BatchPlant(Protocol):
     """A batch of episodes of one system (the noisy model, a physics world, a remote vehicle)."""
 
     name: str
+    seed: int  # with an episode's index, it names the noise stream the episode draws
 
     def reset(self, episodes: Sequence[int]) -> np.ndarray:
         """Start the episodes with these indices; their initial states (M, n)."""

@@ -21,7 +21,7 @@ from tpfc.controllers.models import Model
 Batched = Callable[..., Sequence[np.ndarray]]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Problem:
     """Everything the planner, the gains and the policies share about one scenario."""
 
@@ -55,7 +55,11 @@ class Problem:
         return {k: batched(f) for k, f in self.model.points.items()}
 
     def clip(self, u: np.ndarray) -> np.ndarray:
-        return np.clip(u, self.u_lower, self.u_upper)
+        """Controls (..., m) clipped to the bounds. By min/max rather than np.clip: the feedback
+        policies clip on every step, where for a single vehicle np.clip's per-call overhead is
+        most of the work and min/max carry much less of it; the values are np.clip's (but for the
+        sign of a zero control on a zero bound)."""
+        return np.minimum(np.maximum(u, self.u_lower), self.u_upper)
 
     def step(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Noise-free discrete dynamics for a batch: X (M, n), U (M, m) -> (M, n)."""

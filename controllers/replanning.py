@@ -17,7 +17,7 @@ optimum (`Solved_To_Acceptable_Level`) has no gains and counts as failed.
 from __future__ import annotations
 
 import time
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from dataclasses import dataclass, replace
 from functools import partial
 
@@ -26,7 +26,7 @@ import numpy as np
 
 from tpfc.controllers.batched import batched
 from tpfc.controllers.feedback import AffineFeedback
-from tpfc.controllers.gains import GainComputer, Gains
+from tpfc.controllers.gains import GainComputer, Gains, predicted_change
 from tpfc.controllers.online import OnlineSolves, OwnPlanner
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.policy import PolicyStats, planned
@@ -55,7 +55,7 @@ class Replanned:
         return self.plan.iterations
 
 
-class Replanning(OwnPlanner, AffineFeedback, ABC):
+class Replanning(OwnPlanner, AffineFeedback):
     """An NLP nominal with feedback gains about it, re-solved per episode when the cost drifts.
 
     Subclasses choose the gain they apply (`feedback_gain`) and T-PFC's variant of the expansion
@@ -70,6 +70,7 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
         self,
         problem: Problem,
         guess: tuple[np.ndarray, np.ndarray],
+        *,
         name: str,
         rule: ReplanRule,
         planner: Planner | None = None,
@@ -144,8 +145,7 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
 
     def _fraction(self, t: int, X: np.ndarray, dx: np.ndarray) -> np.ndarray:
         """The cost fraction of states X at deviations dx from their nominals."""
-        quad = self._half_P[:, t] @ dx[:, :, None]
-        pred_delta = (dx[:, None, :] @ (quad + self._G[:, t, :, None]))[:, 0, 0]
+        pred_delta = predicted_change(self._G[:, t], self._half_P[:, t], dx)
         excess = self._state_costs(X)[0][:, 0] - self._state_cost[:, t]
         return np.maximum(np.abs(pred_delta), excess) / self._cost_scale
 
@@ -153,7 +153,7 @@ class Replanning(OwnPlanner, AffineFeedback, ABC):
         """Episode i's tail problem from the measured state, warm from its nominal re-predicted to
         first order, and the gains about the new plan."""
         current = self._plans[i]
-        warm = self._start.predict(current, self._exact_gain(current), self._G[i], self._P[i], x, t)
+        warm = self._start.predict(current, x, t, K=self._exact_gain(current), G=self._G[i], P=self._P[i])
         return self._gains_about(self.planner.solve(x, t0=t, warm=warm))
 
     def _replan(self, i: int, t: int, x: np.ndarray) -> None:

@@ -18,7 +18,7 @@ from tpfc.controllers.replanning import Replanning, ReplanRule
 
 
 def lqr_gains(
-    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, Qf: np.ndarray, t0: int = 0
+    A: np.ndarray, B: np.ndarray, *, Q: np.ndarray, R: np.ndarray, Qf: np.ndarray, t0: int = 0
 ) -> np.ndarray:
     """Finite-horizon discrete Riccati recursion on (A_t, B_t), t ≥ t0: K (N, m, n), zeros before t0."""
     N, n, m = A.shape[0], A.shape[1], B.shape[2]
@@ -40,12 +40,12 @@ class TLQR(Replanning):
         problem: Problem,
         guess: tuple[np.ndarray, np.ndarray],
         weights: tuple[np.ndarray, np.ndarray, np.ndarray],
+        *,
         rule: ReplanRule | None = None,
         planner: Planner | None = None,
-        *,
         name: str = "TLQR",
     ) -> None:
-        super().__init__(problem, guess, name, rule or ReplanRule(), planner)
+        super().__init__(problem, guess, name=name, rule=rule or ReplanRule(), planner=planner)
         self.Q, self.Qf, self.R = weights
 
     def expansion(self, plan: Plan) -> Gains:
@@ -55,4 +55,4 @@ class TLQR(Replanning):
     def feedback_gain(self, plan: Plan, expansion: Gains) -> np.ndarray:
         """Riccati gains of (Q, Q_f, R) along the plan."""
         A, B = self.gain_computer.expand(plan.x, plan.u)[:2]
-        return lqr_gains(A, B, self.Q, self.R, self.Qf, plan.t0)
+        return lqr_gains(A, B, Q=self.Q, R=self.R, Qf=self.Qf, t0=plan.t0)

@@ -20,12 +20,12 @@ class TPFC(Replanning):
         problem: Problem,
         guess: tuple[np.ndarray, np.ndarray],
         variant: Variant = "paper",
+        *,
         rule: ReplanRule | None = None,
         planner: Planner | None = None,
-        *,
         name: str = "TPFC",
     ) -> None:
-        super().__init__(problem, guess, name, rule or ReplanRule(), planner)
+        super().__init__(problem, guess, name=name, rule=rule or ReplanRule(), planner=planner)
         self.variant = variant
 
     def expansion(self, plan: Plan) -> Gains:

@@ -36,7 +36,7 @@ class FirstOrderStart:
         self._rollout = step.mapaccum(N)
 
     def predict(
-        self, nominal: Plan, K: np.ndarray, G: np.ndarray, P: np.ndarray, x: np.ndarray, t: int
+        self, nominal: Plan, x: np.ndarray, t: int, *, K: np.ndarray, G: np.ndarray, P: np.ndarray
     ) -> Plan:
         """The nominal's tail from t re-predicted from x_t = x under gains K (N, m, n), co-state
         G (N+1, n) and cost-to-go Hessian P (N+1, n, n) about it."""

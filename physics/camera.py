@@ -13,7 +13,7 @@ import numpy as np
 import pybullet as p
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class CameraSpec:
     """Image size (pixels; multiples of 16 suit video codecs) and where the camera sits."""
 

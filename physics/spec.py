@@ -23,7 +23,7 @@ DEFAULT_SOLVER_ITERATIONS = 20  # Bullet's default is 50; 20 tracks as well here
 DEFAULT_CONTACT_THRESHOLD = 0.002  # m
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class VehicleSpec:
     """Which robot, its URDF, its model parameters, start state and control period and bounds."""
 
@@ -41,7 +41,7 @@ class VehicleSpec:
         return np.maximum(np.abs(self.u_lower), np.abs(self.u_upper))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class WorldSpec:
     """Ground friction, static obstacle meshes (the planner's very files), and the physics rate.
 

@@ -9,7 +9,7 @@ cheapest and the one whose optimum reaches the goal cheapest wins.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 import numpy as np
 
@@ -24,6 +24,7 @@ class Guess:
     x: np.ndarray
     u: np.ndarray
     time_s: float
+    _: KW_ONLY
     label: str = ""
     solves: int = 0  # Ipopt solves spent judging candidates
     arrives: bool = True  # the guess gets to the goal within the horizon at the vehicle's speed
@@ -58,10 +59,13 @@ def scenario_guess(scenario: Scenario) -> Guess:
 
     start = time.perf_counter()
     g, pb = scenario.spec.guess, scenario.problem
-    candidates = guess_candidates(pb, GuessSettings(g.cells, g.seed, g.max_barrier, g.max_nodes, g.reverse))
+    settings = GuessSettings(
+        cells=g.cells, seed=g.seed, max_barrier=g.max_barrier, max_nodes=g.max_nodes, reverse=g.reverse
+    )
+    candidates = guess_candidates(pb, settings)
     top, judged = candidates[0], candidates[: g.starts]
     if len(judged) == 1:
-        return Guess(top.x, top.u, time.perf_counter() - start, top.label, 0, top.arrives)
+        return Guess(top.x, top.u, time.perf_counter() - start, label=top.label, arrives=top.arrives)
     planner, solved = Planner(pb, scenario.spec.solver.name), []
     for c in judged:
         try:
@@ -70,7 +74,9 @@ def scenario_guess(scenario: Scenario) -> Guess:
             continue
         solved.append((not reaches_goal(pb, plan.x), plan.cost, c, plan))
     if not solved:
-        return Guess(top.x, top.u, time.perf_counter() - start, top.label, len(judged), top.arrives)
+        elapsed = time.perf_counter() - start
+        return Guess(top.x, top.u, elapsed, label=top.label, solves=len(judged), arrives=top.arrives)
     _, _, best, plan = min(solved, key=lambda s: s[:2])
     label = f"{best.label}, the best of {len(judged)} solved"
-    return Guess(plan.x, plan.u, time.perf_counter() - start, label, len(judged), best.arrives)
+    elapsed = time.perf_counter() - start
+    return Guess(plan.x, plan.u, elapsed, label=label, solves=len(judged), arrives=best.arrives)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import socket
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 
 class LimitError(ValueError):
@@ -29,6 +29,7 @@ class Limit:
     param: str | None  # the MAVLink parameter, if it is one
     lower: float
     upper: float
+    _: KW_ONLY
     unit: str = ""
     whole: bool = False
     above: bool = False  # lower itself excluded
@@ -57,9 +58,10 @@ LIMITS: dict[str, Limit] = {
     "eps": Limit("--eps", "TPFC_EPS", 0.0, 1.0),
     "friction": Limit("--friction", "SIM_FRICTION", 0.05, 2.0),
     "seed": Limit("--seed", "SIM_SEED", 0.0, 2.0**24, whole=True),
-    "failsafe_timeout": Limit("--failsafe-timeout", "FS_TIMEOUT", 0.05, 60.0, "s"),
+    "failsafe_timeout": Limit("--failsafe-timeout", "FS_TIMEOUT", 0.05, 60.0, unit="s"),
+    "retry_interval": Limit("--retry-interval", "CTL_RETRY", 0.01, 60.0, unit="s"),
     "replan_threshold": Limit("[replan] threshold", "TPFC_REPLAN_THR", 0.0, 100.0, above=True),
-    "speed": Limit("--speed", None, 0.0, 1000.0, "× real time", above=True),
+    "speed": Limit("--speed", None, 0.0, 1000.0, unit="× real time", above=True),
     "episodes": Limit("--episodes", None, 1.0, 1e9, whole=True),
 }
 

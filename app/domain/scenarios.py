@@ -1,169 +1,37 @@
 """Scenario files: TOML in, a validated `Scenario` and the controllers' `Problem` out.
 
-Every error names the file, the field and what was expected; unknown keys are errors, so a
-misspelt weight never silently falls back to a default.
+The file's schema is `scenario_file`'s; what needs the model to check (sizes, state and point
+names, bounds, obstacles) is checked here as the problem is built. Every error names the file,
+the field and what was expected.
 """
 
 from __future__ import annotations
 
 import tomllib
-from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import ValidationError
 
-from tpfc.app.domain.limits import LIMITS
+from tpfc.app.domain.scenario_file import (
+    ObstacleSection,
+    PointSection,
+    ScenarioFile,
+    SolverSection,
+    StateLimitSection,
+    Weight,
+)
 from tpfc.app.domain.vehicles import MODELS, vehicle_kind
-from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS
 from tpfc.controllers.costs import Barrier, Cost, StateLimit, periodic_states, point_behind
 from tpfc.controllers.ellipsoids import ConvexBody, Ellipsoid, hull_points, mvee
 from tpfc.controllers.models import Model
 from tpfc.controllers.problem import Problem
 
-Vector = list[float]
-Weight = list[float] | list[list[float]]  # a diagonal, or a full matrix
-Positive = Annotated[float, Field(gt=0)]
-
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be used; the message names file and field."""
-
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class ModelSection(Strict):
-    name: str
-    dt: Positive
-    params: dict[str, float] = {}
-
-
-class ProblemSection(Strict):
-    N: Annotated[int, Field(ge=2)]
-    x0: Vector
-    goal: Vector
-    goal_tolerance: Positive = 0.2
-    u_lower: Vector
-    u_upper: Vector
-
-
-class CostSection(Strict):
-    W_x: Weight
-    W_u: Weight
-    W_f: Weight
-    # states whose goal error is wrapped (the chord 2 sin(Δ/2)); default: every state the model is
-    # 2π-periodic in (headings, steering and Euler angles); [] keeps the plain quadratic
-    wrap: list[str] | None = None
-
-
-class PointSection(Strict):
-    """A guarded point of the scenario's own, `behind` metres behind point `of` along the heading
-    state `heading` (planar models): the authors' trailer barriers guard such points."""
-
-    name: str
-    of: str
-    heading: str
-    behind: float
-
-
-class ObstacleSection(Strict):
-    """Either a mesh (its MVEE is the barrier) or an explicit ellipsoid (center, E)."""
-
-    mesh: str | None = None
-    center: Vector | None = None
-    E: list[list[float]] | None = None
-    rho: Positive
-    gamma: Positive = 1.0
-    margin: Annotated[float, Field(ge=0)] = 0.0  # metres added to every semi-axis of the barrier
-    points: list[str] | None = None  # model points it guards; default all
-    collision_mesh: str | None = None  # solid for collision checks (default: mesh, else E)
-
-    @model_validator(mode="after")
-    def _one_geometry(self) -> ObstacleSection:
-        if (self.mesh is None) == (self.center is None or self.E is None):
-            raise ValueError("give either `mesh` or both `center` and `E`")
-        return self
-
-
-class StateLimitSection(Strict):
-    """A soft limit on one named state (for example the steering angle phi)."""
-
-    state: str
-    lower: float
-    upper: float
-    rho: Positive = 20.0
-    gamma: Positive = 1.0
-
-
-class TLQRSection(Strict):
-    """T-LQR's own weights, tuned apart from the nominal's cost (diagonals or full matrices)."""
-
-    Q: Weight
-    Q_f: Weight
-    R: Weight
-
-
-class ILQGSection(Strict):
-    max_iter: Annotated[int, Field(ge=1)] = 500
-
-
-class ReplanSection(Strict):
-    threshold: Positive = 0.1  # cost fraction, see controllers.replanning
-    min_interval: Annotated[int, Field(ge=1)] = 5  # steps between two replans of an episode
-
-    @field_validator("threshold")
-    @classmethod
-    def _in_limits(cls, value: float) -> float:
-        """The range TPFC_REPLAN_THR allows over MAVLink: one table for every door (app.limits)."""
-        why = LIMITS["replan_threshold"].problem(value)
-        if why is not None:
-            raise ValueError(why)
-        return value
-
-
-class GuessSection(Strict):
-    """The guess (controllers.guess): the cost-field path's grid, multi-start, the fallback RRT."""
-
-    cells: Annotated[int, Field(ge=20, le=1000)] = 100  # path grid cells along the box's longer side
-    starts: Annotated[int, Field(ge=1)] = 1  # candidates Ipopt judges; the cheapest reaching the goal wins
-    max_barrier: Positive = 1.0  # the RRT keeps every barrier term at most this (1: outside, Γ = 1)
-    seed: int = 0  # the RRT's first seed
-    max_nodes: Annotated[int, Field(ge=10)] = 2000  # the RRT's node budget (five draws per node)
-    reverse: bool = False  # let the RRT reverse from its first try (else only once forward fails)
-
-
-class SolverSection(Strict):
-    """The planner's NLP backend (controllers.backends): `ipopt` is the reference; the default is
-    the one benchmarks/solvers.py picked. `tpfc … --solver S` overrides it (`with_solver`)."""
-
-    name: str = DEFAULT_SOLVER
-
-    @field_validator("name")
-    @classmethod
-    def _offered(cls, name: str) -> str:
-        if name not in SOLVERS:
-            raise ValueError(f"expected one of {', '.join(SOLVERS)}, got {name!r}")
-        return name
-
-
-class ScenarioFile(Strict):
-    name: str
-    description: str = ""
-    model: ModelSection
-    problem: ProblemSection
-    cost: CostSection
-    points: list[PointSection] = []
-    obstacles: list[ObstacleSection] = []
-    state_limits: list[StateLimitSection] = []
-    replan: ReplanSection = ReplanSection()
-    tlqr: TLQRSection | None = None
-    ilqg: ILQGSection = ILQGSection()
-    guess: GuessSection = GuessSection()
-    solver: SolverSection = SolverSection()
 
 
 def _matrix(value: Weight, n: int, where: str) -> np.ndarray:
@@ -178,21 +46,26 @@ def _matrix(value: Weight, n: int, where: str) -> np.ndarray:
 
 
 class Scenario:
-    """A validated scenario: the parsed file plus everything built from it."""
+    """A validated scenario: the parsed file plus everything built from it. `problem` is built when
+    first asked for, unless given: a scenario that differs from another only in what the problem
+    does not depend on (its solver) shares that one's."""
 
-    def __init__(self, spec: ScenarioFile, path: Path) -> None:
+    def __init__(self, spec: ScenarioFile, path: Path, *, problem: Problem | None = None) -> None:
         self.spec, self.path = spec, path
+        self._problem = problem
 
     @property
     def name(self) -> str:
         return self.spec.name
 
-    @cached_property
+    @property
     def problem(self) -> Problem:
-        try:
-            return self._build()
-        except ValueError as err:
-            raise ScenarioError(f"{self.path}: {err}") from err
+        if self._problem is None:
+            try:
+                self._problem = self._build()
+            except ValueError as err:
+                raise ScenarioError(f"{self.path}: {err}") from err
+        return self._problem
 
     def tlqr_weights(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(Q, Q_f, R) of the [tlqr] section."""
@@ -237,7 +110,13 @@ class Scenario:
             wrapped=wrapped,
         )
         problem = Problem(
-            model, cost, s.problem.N, np.array(s.problem.x0, dtype=float), lo, hi, s.problem.goal_tolerance
+            model=model,
+            cost=cost,
+            N=s.problem.N,
+            x0=np.array(s.problem.x0, dtype=float),
+            u_lower=lo,
+            u_upper=hi,
+            goal_tolerance=s.problem.goal_tolerance,
         )
         for field, state in (("problem.x0", problem.x0), ("problem.goal", cost.goal)):
             if problem.collisions(state[None])[0]:
@@ -251,7 +130,8 @@ class Scenario:
             raise ValueError(f"{where}.state: expected one of {list(model.state_names)}, got {lim.state!r}")
         if lim.lower >= lim.upper:
             raise ValueError(f"{where}.lower: must be below upper, got {lim.lower} and {lim.upper}")
-        return StateLimit(model.state_names.index(lim.state), lim.lower, lim.upper, lim.rho, lim.gamma)
+        index = model.state_names.index(lim.state)
+        return StateLimit(index=index, lower=lim.lower, upper=lim.upper, rho=lim.rho, gamma=lim.gamma)
 
     def _resolve(self, rel: str, field: str) -> Path:
         path = (self.path.parent / rel).resolve()
@@ -281,7 +161,7 @@ class Scenario:
         bad = set(names) - set(model.points)
         if bad:
             raise ValueError(f"{where}.points: unknown {sorted(bad)}; model has {list(model.points)}")
-        return [Barrier(ell, o.rho, o.gamma, p, body) for p in names]
+        return [Barrier(ellipsoid=ell, rho=o.rho, gamma=o.gamma, point=p, body=body) for p in names]
 
     def summary_meshes(self) -> list[Path]:
         """The obstacle meshes of this scenario (for plots and the physics world)."""
@@ -305,7 +185,7 @@ def _with_points(model: Model, points: list[PointSection]) -> Model:
             raise ValueError(f"{where}.of: expected one of {taken}, got {p.of!r}")
         if p.heading not in model.state_names:
             raise ValueError(f"{where}.heading: expected one of {list(model.state_names)}, got {p.heading!r}")
-        model = point_behind(model, p.name, p.of, p.heading, p.behind)
+        model = point_behind(model, p.name, of=p.of, heading=p.heading, behind=p.behind)
     return model
 
 
@@ -353,6 +233,12 @@ def load_scenario(name_or_path: str) -> Scenario:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from err
+    return _validated(raw, path)
+
+
+def _validated(raw: dict[str, Any], path: Path) -> Scenario:
+    """The scenario of a file's data, checked by every validator and built; ScenarioError naming
+    the file and each field that is wrong otherwise."""
     try:
         spec = ScenarioFile.model_validate(raw)
     except ValidationError as err:
@@ -370,27 +256,25 @@ def with_solver(sc: Scenario, solver: str) -> Scenario:
         section = SolverSection(name=solver)
     except ValidationError as err:
         raise ScenarioError(f"solver: {err.errors()[0]['msg']}") from err
-    out = Scenario(sc.spec.model_copy(update={"solver": section}), sc.path)
-    out.__dict__["problem"] = sc.problem  # the backend does not change the problem: no rebuild
-    return out
+    # the backend does not change the problem: the new scenario shares the one built already
+    return Scenario(sc.spec.model_copy(update={"solver": section}), sc.path, problem=sc.problem)
 
 
 def with_overrides(
     sc: Scenario,
+    *,
     goal: np.ndarray | None = None,
     u_lower: np.ndarray | None = None,
     u_upper: np.ndarray | None = None,
     replan_threshold: float | None = None,
 ) -> Scenario:
     """The scenario with a new goal, control bounds or replan threshold (what a MAVLink mission
-    and parameters change), validated as a file would be."""
-    problem: dict[str, Any] = {}
+    and parameters change), validated as a file would be: the updated data goes through every
+    validator again, so a bad value is a ScenarioError naming its field."""
+    data = sc.spec.model_dump()
     for key, value in (("goal", goal), ("u_lower", u_lower), ("u_upper", u_upper)):
         if value is not None:
-            problem[key] = [float(v) for v in value]
-    update: dict[str, Any] = {"problem": sc.spec.problem.model_copy(update=problem)}
+            data["problem"][key] = [float(v) for v in value]
     if replan_threshold is not None:
-        update["replan"] = sc.spec.replan.model_copy(update={"threshold": float(replan_threshold)})
-    out = Scenario(sc.spec.model_copy(update=update), sc.path)
-    _ = out.problem
-    return out
+        data["replan"]["threshold"] = float(replan_threshold)
+    return _validated(data, sc.path)

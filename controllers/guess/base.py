@@ -13,7 +13,7 @@ class GuessError(RuntimeError):
     """No initial guess could be built; the message names every strategy tried and why it failed."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Candidate:
     """A starting point for Ipopt, x (N+1, n) and u (N, m), with what made it; `proxy` is the
     problem's own cost of the guess itself, which ranks candidates without a solve, and `arrives`
@@ -27,6 +27,7 @@ class Candidate:
 
     @classmethod
     def of(
-        cls, problem: Problem, x: np.ndarray, u: np.ndarray, label: str, arrives: bool = True
+        cls, problem: Problem, x: np.ndarray, u: np.ndarray, *, label: str, arrives: bool = True
     ) -> Candidate:
-        return cls(x, u, label, float(problem.trajectory_cost(x[None], u[None])[0]), arrives)
+        proxy = float(problem.trajectory_cost(x[None], u[None])[0])
+        return cls(x=x, u=u, label=label, proxy=proxy, arrives=arrives)

@@ -11,7 +11,7 @@ trajectory that drives it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import casadi as ca
@@ -28,7 +28,7 @@ SMOOTHING = 5  # moving-average window (steps) over the grid's corners
 MAX_EXPONENT = 50.0  # barriers are capped at e^50 per point, deep inside a soft obstacle
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class CostField:
     """A grid over the start–goal box with the cost per metre of driving through each cell."""
 
@@ -72,7 +72,7 @@ def cost_field(problem: Problem, cells: int, pad: float = 2.0) -> CostField:
     lo, hi = np.minimum(p0, pg) - pad, np.maximum(p0, pg) + pad
     h = float(np.max(hi - lo)) / cells
     shape = (int(np.ceil((hi[0] - lo[0]) / h)) + 1, int(np.ceil((hi[1] - lo[1]) / h)) + 1)
-    field = CostField(lo, h, shape, np.zeros(0), np.zeros(0, dtype=bool))
+    field = CostField(lo=lo, h=h, shape=shape, density=np.zeros(0), blocked=np.zeros(0, dtype=bool))
     P, cost = field.points, problem.cost
     e = P - pg
     density = np.sum((e @ cost.W_x[:2, :2]) * e, axis=1) + cost.W_u[0, 0] * problem.u_upper[0] ** 2
@@ -82,7 +82,7 @@ def cost_field(problem: Problem, cells: int, pad: float = 2.0) -> CostField:
         level = np.sum((d @ b.ellipsoid.shape) * d, axis=1)
         density += b.gamma * np.exp(np.minimum(b.rho * (1.0 - level), MAX_EXPONENT))
         blocked |= b.collides(P)
-    return CostField(lo, h, shape, density / (problem.u_upper[0] * problem.model.dt), blocked)
+    return replace(field, density=density / (problem.u_upper[0] * problem.model.dt), blocked=blocked)
 
 
 def steering_max(problem: Problem) -> float:
@@ -179,7 +179,7 @@ def path_candidates(problem: Problem, cells: int = 100, pad: float = 2.0) -> lis
                 x, u, arrives = drive(problem, way, gears)
                 label = f"path (depart {'forward' if depart > 0 else 'reversing'}, arrive "
                 label += f"{'forward' if arrive > 0 else 'reversing'}, approach {approach:.1f} m)"
-                out.append(Candidate.of(problem, x, u, label, arrives))
+                out.append(Candidate.of(problem, x, u, label=label, arrives=arrives))
     if not out:
         raise GuessError(
             f"cost-field path: no path from start to goal on a {field.shape[0]}×{field.shape[1]} grid"

@@ -29,7 +29,7 @@ def _clear(problem: Problem, X: np.ndarray, max_barrier: float) -> np.ndarray:
 
 
 def kinodynamic_rrt(
-    problem: Problem, seed: int = 0, max_barrier: float = 1.0, reverse: bool = False, max_nodes: int = 2000
+    problem: Problem, *, seed: int = 0, max_barrier: float = 1.0, reverse: bool = False, max_nodes: int = 2000
 ) -> Candidate:
     """The RRT's branch to the goal, resampled onto N steps; GuessError when the budget runs out."""
     rng = np.random.default_rng(seed)
@@ -58,7 +58,9 @@ def kinodynamic_rrt(
         if np.linalg.norm(nodes[count - 1, :2] - goal[:2]) < radius:
             xs, us = _trace(problem, parent, edge_u, count - 1)
             x, u = resample(problem, xs, us)
-            return Candidate.of(problem, x, u, f"RRT ({gear}, seed {seed})", len(us) <= problem.N)
+            return Candidate.of(
+                problem, x, u, label=f"RRT ({gear}, seed {seed})", arrives=len(us) <= problem.N
+            )
         if count == max_nodes:
             break
     raise GuessError(

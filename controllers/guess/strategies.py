@@ -24,7 +24,7 @@ from tpfc.controllers.problem import Problem
 __all__ = ["Candidate", "GuessError", "GuessSettings", "detour_line", "guess_candidates"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class GuessSettings:
     """A scenario's `[guess]` knobs: the path grid's resolution and the fallback RRT's budget."""
 
@@ -39,14 +39,14 @@ def guess_candidates(problem: Problem, settings: GuessSettings = GuessSettings()
     """Candidates of the first strategy that yields any, cheapest proxy first."""
     if problem.model.point_dim != 2:
         x, u = detour_line(problem)
-        return [Candidate.of(problem, x, u, "detour line")]
+        return [Candidate.of(problem, x, u, label="detour line")]
     s = settings
     strategies: list[Callable[[], list[Candidate]]] = [
         partial(path_candidates, problem, s.cells),
         partial(path_candidates, problem, 2 * s.cells, pad=4.0),
     ]
     for seed, reverse in dict.fromkeys([(s.seed, s.reverse), (s.seed, True), (s.seed + 1, True)]):
-        strategies.append(partial(_rrt, problem, seed, s.max_barrier, reverse, s.max_nodes))
+        strategies.append(partial(_rrt, problem, s, seed, reverse))
     tried = []
     for strategy in strategies:
         try:
@@ -60,8 +60,11 @@ def guess_candidates(problem: Problem, settings: GuessSettings = GuessSettings()
     )
 
 
-def _rrt(problem: Problem, seed: int, max_barrier: float, reverse: bool, max_nodes: int) -> list[Candidate]:
-    return [kinodynamic_rrt(problem, seed, max_barrier, reverse, max_nodes)]
+def _rrt(problem: Problem, settings: GuessSettings, seed: int, reverse: bool) -> list[Candidate]:
+    s = settings
+    return [
+        kinodynamic_rrt(problem, seed=seed, max_barrier=s.max_barrier, reverse=reverse, max_nodes=s.max_nodes)
+    ]
 
 
 def detour_line(problem: Problem) -> tuple[np.ndarray, np.ndarray]:

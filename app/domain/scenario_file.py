@@ -1,0 +1,153 @@
+"""The scenario file's schema: its sections and fields, each checked by pydantic as the TOML is read.
+
+Unknown keys are errors (`Strict`), so a misspelt weight never silently falls back to a default;
+what needs the model to check (sizes, names of states and points) is `scenarios`' to check when it
+builds the problem.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from tpfc.app.domain.limits import LIMITS
+from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS
+
+Vector = list[float]
+Weight = list[float] | list[list[float]]  # a diagonal, or a full matrix
+Positive = Annotated[float, Field(gt=0)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ModelSection(Strict):
+    name: str
+    dt: Positive
+    params: dict[str, float] = {}
+
+
+class ProblemSection(Strict):
+    N: Annotated[int, Field(ge=2)]
+    x0: Vector
+    goal: Vector
+    goal_tolerance: Positive = 0.2
+    u_lower: Vector
+    u_upper: Vector
+
+
+class CostSection(Strict):
+    W_x: Weight
+    W_u: Weight
+    W_f: Weight
+    # states whose goal error is wrapped (the chord 2 sin(Δ/2)); default: every state the model is
+    # 2π-periodic in (headings, steering and Euler angles); [] keeps the plain quadratic
+    wrap: list[str] | None = None
+
+
+class PointSection(Strict):
+    """A guarded point of the scenario's own, `behind` metres behind point `of` along the heading
+    state `heading` (planar models): the authors' trailer barriers guard such points."""
+
+    name: str
+    of: str
+    heading: str
+    behind: float
+
+
+class ObstacleSection(Strict):
+    """Either a mesh (its MVEE is the barrier) or an explicit ellipsoid (center, E)."""
+
+    mesh: str | None = None
+    center: Vector | None = None
+    E: list[list[float]] | None = None
+    rho: Positive
+    gamma: Positive = 1.0
+    margin: Annotated[float, Field(ge=0)] = 0.0  # metres added to every semi-axis of the barrier
+    points: list[str] | None = None  # model points it guards; default all
+    collision_mesh: str | None = None  # solid for collision checks (default: mesh, else E)
+
+    @model_validator(mode="after")
+    def _one_geometry(self) -> ObstacleSection:
+        if (self.mesh is None) == (self.center is None or self.E is None):
+            raise ValueError("give either `mesh` or both `center` and `E`")
+        return self
+
+
+class StateLimitSection(Strict):
+    """A soft limit on one named state (for example the steering angle phi)."""
+
+    state: str
+    lower: float
+    upper: float
+    rho: Positive = 20.0
+    gamma: Positive = 1.0
+
+
+class TLQRSection(Strict):
+    """T-LQR's own weights, tuned apart from the nominal's cost (diagonals or full matrices)."""
+
+    Q: Weight
+    Q_f: Weight
+    R: Weight
+
+
+class ILQGSection(Strict):
+    max_iter: Annotated[int, Field(ge=1)] = 500
+
+
+class ReplanSection(Strict):
+    threshold: Positive = 0.1  # cost fraction, see controllers.replanning
+    min_interval: Annotated[int, Field(ge=1)] = 5  # steps between two replans of an episode
+
+    @field_validator("threshold")
+    @classmethod
+    def _in_limits(cls, value: float) -> float:
+        """The range TPFC_REPLAN_THR allows over MAVLink: one table for every door (app.limits)."""
+        why = LIMITS["replan_threshold"].problem(value)
+        if why is not None:
+            raise ValueError(why)
+        return value
+
+
+class GuessSection(Strict):
+    """The guess (controllers.guess): the cost-field path's grid, multi-start, the fallback RRT."""
+
+    cells: Annotated[int, Field(ge=20, le=1000)] = 100  # path grid cells along the box's longer side
+    starts: Annotated[int, Field(ge=1)] = 1  # candidates Ipopt judges; the cheapest reaching the goal wins
+    max_barrier: Positive = 1.0  # the RRT keeps every barrier term at most this (1: outside, Γ = 1)
+    seed: int = 0  # the RRT's first seed
+    max_nodes: Annotated[int, Field(ge=10)] = 2000  # the RRT's node budget (five draws per node)
+    reverse: bool = False  # let the RRT reverse from its first try (else only once forward fails)
+
+
+class SolverSection(Strict):
+    """The planner's NLP backend (controllers.backends): `ipopt` is the reference; the default is
+    the one benchmarks/solvers.py picked. `tpfc … --solver S` overrides it (`with_solver`)."""
+
+    name: str = DEFAULT_SOLVER
+
+    @field_validator("name")
+    @classmethod
+    def _offered(cls, name: str) -> str:
+        if name not in SOLVERS:
+            raise ValueError(f"expected one of {', '.join(SOLVERS)}, got {name!r}")
+        return name
+
+
+class ScenarioFile(Strict):
+    name: str
+    description: str = ""
+    model: ModelSection
+    problem: ProblemSection
+    cost: CostSection
+    points: list[PointSection] = []
+    obstacles: list[ObstacleSection] = []
+    state_limits: list[StateLimitSection] = []
+    replan: ReplanSection = ReplanSection()
+    tlqr: TLQRSection | None = None
+    ilqg: ILQGSection = ILQGSection()
+    guess: GuessSection = GuessSection()
+    solver: SolverSection = SolverSection()
