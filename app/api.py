@@ -15,17 +15,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tpfc.app.domain.initial_guess import Guess, reaches_goal, scenario_guess
-from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import Scenario, load_scenario
 from tpfc.app.experiments.episode_run import EpisodeRun, NominalPath
-from tpfc.app.experiments.runner import Episodes, run_episodes, summarize
+from tpfc.app.experiments.outcomes import Episodes
+from tpfc.app.experiments.runner import batch_json, run_episodes
+from tpfc.app.experiments.summary import Summary, summary
+from tpfc.app.plants import PLANTS, Plant
 from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.gains import VARIANTS, GainComputer, Gains, Variant
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.policy import BatchPlant
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Nominal:
     """A scenario's planned nominal and its feedback gains, with what each step cost."""
 
@@ -44,13 +47,37 @@ class Nominal:
         return reaches_goal(self.scenario.problem, self.plan.x)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class MonteCarlo:
     """Episodes of one method on the noisy model, with the `mc` summary (docs/commands.md)."""
 
-    summary: dict[str, object]
+    scenario: str
+    method: str
+    eps: float
+    seed: int
+    replan: bool
+    summary: Summary
     episodes: Episodes
     nominal: Plan
+    nominal_reaches_goal: bool
+    wall_time_s: float
+
+    def to_json(self) -> dict[str, object]:
+        """The `mc` JSON."""
+        out: dict[str, object] = {
+            "scenario": self.scenario,
+            "seed": self.seed,
+            "replan": self.replan,
+            "nominal_cost": self.nominal.cost,
+            "nominal_reaches_goal": self.nominal_reaches_goal,
+        }
+        return out | batch_json(
+            method=self.method,
+            eps=self.eps,
+            stats=self.summary,
+            batch=self.episodes,
+            wall_time_s=self.wall_time_s,
+        )
 
 
 def _scenario(scenario: Scenario | str) -> Scenario:
@@ -70,12 +97,21 @@ def plan(scenario: Scenario | str, variant: Variant = "paper", solver: str | Non
     elapsed = time.perf_counter() - start
     every = {v: gains if v == variant else computer.compute(nominal, v) for v in VARIANTS}
     indefinite = {v: g.indefinite_nodes for v, g in every.items()}
-    return Nominal(sc, guess, nominal, gains, elapsed, indefinite, planner.solver)
+    return Nominal(
+        scenario=sc,
+        guess=guess,
+        plan=nominal,
+        gains=gains,
+        gain_time_s=elapsed,
+        indefinite_nodes=indefinite,
+        solver=planner.solver,
+    )
 
 
 def monte_carlo(
     scenario: Scenario | str,
     method: str,
+    *,
     eps: float,
     runs: int,
     seed: int = 0,
@@ -86,20 +122,29 @@ def monte_carlo(
     `replan=False` keeps T-PFC and T-LQR on their own nominal (`methods.make_policy`)."""
     sc = _scenario(scenario)
     start = time.perf_counter()
-    policy = make_policy(sc, method, scenario_guess(sc), replan=replan)
-    policy.plan(sc.problem.x0)
-    batch = run_episodes(sc.problem, policy, ModelPlant(sc.problem, eps, seed), range(runs), progress)
+    policy = planned_policy(sc, method, scenario_guess(sc), replan=replan)
+    plant = ModelPlant(sc.problem, eps, seed)
+    batch = run_episodes(sc.problem, policy, plant, range(runs), progress=progress)
     nominal = policy.nominal
-    summary = {"scenario": sc.name, "seed": seed, "replan": replan, "nominal_cost": nominal.cost}
-    summary |= {"nominal_reaches_goal": reaches_goal(sc.problem, nominal.x)}
-    summary |= summarize(method, eps, batch, time.perf_counter() - start)
-    return MonteCarlo(summary, batch, policy.nominal)
+    return MonteCarlo(
+        scenario=sc.name,
+        method=method,
+        eps=eps,
+        seed=seed,
+        replan=replan,
+        summary=summary(batch),
+        episodes=batch,
+        nominal=nominal,
+        nominal_reaches_goal=reaches_goal(sc.problem, nominal.x),
+        wall_time_s=time.perf_counter() - start,
+    )
 
 
 def run_episode(
     scenario: Scenario | str,
     method: str = "tpfc-active",
-    plant: str = "physics",
+    *,
+    plant: Plant = "physics",
     eps: float = 0.0,
     seed: int = 0,
     progress: bool = False,
@@ -108,13 +153,12 @@ def run_episode(
     """One closed-loop episode in this process, on the PyBullet world (`physics`) or the model;
     with `video` (.mp4 or .gif) the physics episode is filmed, one frame per control period."""
     sc = _scenario(scenario)
-    if plant not in ("physics", "model"):
-        raise ValueError(f"plant: expected physics or model, got {plant!r}")
+    if plant not in PLANTS:
+        raise ValueError(f"plant: expected one of {', '.join(PLANTS)}, got {plant!r}")
     if video is not None and plant != "physics":
         raise ValueError("--video films the physics plant; the model plant has no world to show")
     start = time.perf_counter()
-    policy = make_policy(sc, method, scenario_guess(sc))
-    policy.plan(sc.problem.x0)
+    policy = planned_policy(sc, method, scenario_guess(sc))
     with ExitStack() as stack:
         world: BatchPlant = ModelPlant(sc.problem, eps, seed)
         if plant == "physics":
@@ -126,14 +170,23 @@ def run_episode(
 
                 writer = stack.enter_context(VideoWriter(video, fps=1.0 / sc.problem.model.dt))
                 world = FilmedPlant(physics, physics.plant, writer)
-        batch = run_episodes(sc.problem, policy, world, [0], progress)
+        batch = run_episodes(sc.problem, policy, world, [0], progress=progress)
     nom = policy.nominal
-    path = NominalPath(nom.x, nom.u, nom.cost)
-    return EpisodeRun(sc, method, plant, "none", eps, seed, batch, path, time.perf_counter() - start)
+    return EpisodeRun(
+        scenario=sc,
+        method=method,
+        plant=plant,
+        link="none",
+        eps=eps,
+        seed=seed,
+        episode=batch,
+        nominal=NominalPath(nom.x, nom.u, nom.cost),
+        wall_time_s=time.perf_counter() - start,
+    )
 
 
 def run_physics(
     scenario: Scenario | str, method: str = "tpfc-active", eps: float = 0.0, seed: int = 0
 ) -> EpisodeRun:
     """One PyBullet episode of `method` with actuator noise ε (what `tpfc run --link none` does)."""
-    return run_episode(scenario, method, "physics", eps, seed)
+    return run_episode(scenario, method, plant="physics", eps=eps, seed=seed)

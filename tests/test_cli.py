@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+import subprocess
+import sys
 
 
 def tpfc(*args: str) -> subprocess.CompletedProcess[str]:

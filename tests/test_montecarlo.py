@@ -8,7 +8,8 @@ import pytest
 from tests.conftest import planned, scenario
 from tpfc.app.domain.initial_guess import Guess
 from tpfc.app.domain.methods import make_policy
-from tpfc.app.experiments.runner import run_episodes, summarize
+from tpfc.app.experiments.runner import batch_json, run_episodes
+from tpfc.app.experiments.summary import summary
 from tpfc.app.plants.model import ModelPlant, episode_noise
 from tpfc.controllers.nmpc import NMPC
 from tpfc.controllers.replanning import ReplanRule
@@ -20,7 +21,7 @@ def fresh(name: str, method: str = "tpfc", threshold: float | None = None) -> TP
     base = planned(name, method)
     assert isinstance(base, TPFC)
     rule = base.rule if threshold is None else ReplanRule(threshold, base.rule.min_interval)
-    policy = TPFC(base.problem, base.guess, base.variant, rule, base.planner)
+    policy = TPFC(base.problem, base.guess, base.variant, rule=rule, planner=base.planner)
     policy.adopt(base.nominal)
     return policy
 
@@ -89,8 +90,7 @@ def test_replanning_fires_on_the_cost_fraction_and_resets_it() -> None:
     batch = run_episodes(pb, policy, ModelPlant(pb, 0.1, seed=1), range(4))
     assert batch.replans.sum() > 0
     assert policy.stats().replan_failures.sum() == 0
-    summary = summarize("tpfc-active", 0.1, batch, 1.0)
-    assert summary["replans_mean"] == pytest.approx(batch.replans.mean())
+    assert summary(batch).replans_mean == pytest.approx(batch.replans.mean())
     t = pb.N - 1
     assert np.all(policy.cost_fraction(t, policy._x[:, t]) == 0.0)
 
@@ -112,13 +112,12 @@ def test_a_diverged_episode_is_reported_and_spares_the_others() -> None:
     batch = run_episodes(pb, policy, NaNAfter(pb, 0.02, seed=0), range(3))
     assert batch.diverged.tolist() == [True, False, False]
     assert np.isnan(batch.cost[0]) and np.isfinite(batch.cost[1:]).all()
-    summary = summarize("tpfc", 0.02, batch, 0.0)
-    assert summary["diverged_rate"] == pytest.approx(1 / 3) and summary["costs"][0] is None
-    assert (
-        summary["cost_mean"] == pytest.approx(np.mean(batch.cost[1:])) and summary["cost_mean_excluded"] == 1
-    )
-    assert summary["cost_median"] == max(batch.cost[1:])  # the lost episode ranks worst, not dropped
-    assert summary["runs"] == 3 and summary["diverged_rate_ci"][0] > 0
+    stats = summary(batch)
+    payload = batch_json(method="tpfc", eps=0.02, stats=stats, batch=batch, wall_time_s=0.0)
+    assert stats.diverged_rate == pytest.approx(1 / 3) and payload["costs"] == [None, *batch.cost[1:]]
+    assert stats.cost_mean == pytest.approx(np.mean(batch.cost[1:])) and stats.cost_mean_excluded == 1
+    assert stats.cost_median == max(batch.cost[1:])  # the lost episode ranks worst, not dropped
+    assert stats.runs == 3 and stats.diverged_rate_ci[0] > 0
 
 
 def test_without_replanning_the_feedback_stays_on_its_own_nominal() -> None:

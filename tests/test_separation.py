@@ -54,12 +54,19 @@ def test_on_a_generated_world_t_pfc_parts_from_nmpc_at_eps_squared_and_ilqg_soon
     path = str(generate_world("quadrotor", seed, tmp_path))
     methods = ["tpfc-active", "ilqg", "nmpc"]
     store = sweep(
-        path, methods, [0.02, 0.04, 0.08], 8, tmp_path / "s.sqlite", workers=2, progress=False, replan=False
+        path,
+        methods=methods,
+        grid=[0.02, 0.04, 0.08],
+        runs=8,
+        store_path=tmp_path / "s.sqlite",
+        workers=2,
+        progress=False,
+        replan=False,
     )
     rep = report(store, load_scenario(path).name, methods, replan=False)
-    ours, ilqg = rep["separation"]["tpfc-active"], rep["separation"]["ilqg"]
-    assert 1.7 < ours["slope"] < 2.3 and ours["ci"][0] > ilqg["ci"][1]
-    assert ours["episodes"] == 8 and rep["theory_separation_slope"] == {"tpfc-active": 2.0, "ilqg": 1.0}
-    assert np.ptp(ours["spread"]) < 0.5 * np.mean(ours["spread"])  # the distribution keeps its shape
-    first = report(store, rep["scenario"], methods, replan=False, selection=Selection(runs=4))
-    assert {s["episodes"] for s in first["separation"].values()} == {4}  # two whole pairs, for both
+    ours, ilqg = rep.separation["tpfc-active"], rep.separation["ilqg"]
+    assert 1.7 < ours.slope < 2.3 and ours.ci[0] > ilqg.ci[1]
+    assert ours.episodes == 8 and rep.theory_separation_slope == {"tpfc-active": 2.0, "ilqg": 1.0}
+    assert np.ptp(ours.spread) < 0.5 * np.mean(ours.spread)  # the distribution keeps its shape
+    first = report(store, rep.scenario, methods, replan=False, selection=Selection(runs=4))
+    assert {s.episodes for s in first.separation.values()} == {4}  # two whole pairs, for both

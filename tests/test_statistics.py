@@ -9,16 +9,17 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from tpfc.app.experiments.outcomes import Outcomes
 from tpfc.app.experiments.statistics import (
     gap_slopes,
     loglog_slope,
     median_ci,
     paired_ratio,
     rate,
-    summary,
     trimmed_mean,
     wilson,
 )
+from tpfc.app.experiments.summary import summary
 from tpfc.app.runtime.jsonio import write_json
 
 
@@ -29,6 +30,19 @@ def strict_load(text: str) -> object:
         raise ValueError(f"non-standard JSON token {token}")
 
     return json.loads(text, parse_constant=refuse)
+
+
+def outcomes(costs: np.ndarray, reached: np.ndarray | None = None) -> Outcomes:
+    """Episodes with these costs, a NaN one diverged, none collided nor replanned."""
+    n = costs.size
+    return Outcomes(
+        keys=[(0, k) for k in range(n)],
+        cost=costs,
+        collided=np.zeros(n, bool),
+        reached=np.zeros(n, bool) if reached is None else reached,
+        diverged=np.isnan(costs),
+        replans=np.zeros(n, int),
+    )
 
 
 def count_nulls(value: object) -> int:
@@ -83,9 +97,9 @@ def test_a_diverged_episode_ranks_as_the_worst_cost_and_is_never_dropped() -> No
     assert median == 3.0  # dropping them would say 2.0
     assert hi == np.inf  # so many lost that the median's upper bound is unbounded
     assert trimmed_mean([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, np.nan]) == (5.5, 2)
-    s = summary(costs, np.zeros(5, bool), np.ones(5, bool), np.isnan(costs), np.zeros(5, int))
-    assert s["runs"] == 5 and s["cost_mean"] == 2.0 and s["cost_mean_excluded"] == 2
-    assert s["diverged_rate"] == 0.4 and s["diverged_rate_ci"] == list(wilson(2, 5))
+    s = summary(outcomes(costs, reached=np.ones(5, bool)))
+    assert s.runs == 5 and s.cost_mean == 2.0 and s.cost_mean_excluded == 2
+    assert s.diverged_rate == 0.4 and s.to_json()["diverged_rate_ci"] == list(wilson(2, 5))
 
 
 def test_the_paired_ratio_sees_a_small_gain_that_unpaired_noise_would_hide() -> None:
@@ -122,7 +136,7 @@ def test_the_slope_fit_recovers_a_known_exponent_with_an_interval_around_it() ->
 
 def test_json_of_infinite_and_nan_statistics_is_strict(tmp_path) -> None:
     costs = np.array([1e31, np.inf, np.nan, 5.0])
-    s = summary(costs, np.zeros(4, bool), np.zeros(4, bool), np.isnan(costs), np.zeros(4, int))
+    s = summary(outcomes(costs)).to_json()
     nulled = write_json(tmp_path / "s.json", s | {"costs": costs})
     text = (tmp_path / "s.json").read_text()
     loaded = strict_load(text)

@@ -29,7 +29,7 @@ def test_run_writes_a_playable_mp4_of_the_episode(tmp_path: Path) -> None:
 
 
 def test_a_gif_by_its_name_and_a_clear_error_for_other_names(tmp_path: Path) -> None:
-    run = run_episode("quadrotor", "tpfc-active", "physics", 0.0, 0, video=tmp_path / "q.gif")
+    run = run_episode("quadrotor", "tpfc-active", plant="physics", eps=0.0, seed=0, video=tmp_path / "q.gif")
     assert bool(run.episode.reached[0])
     frames = iio.imread(tmp_path / "q.gif", index=None)
     assert frames.shape[0] == 61 and frames.shape[1:3] == (480, 640)

@@ -14,6 +14,7 @@ from tpfc.app.cli.common import (
     write_json_to,
 )
 from tpfc.app.domain.methods import METHODS
+from tpfc.app.plants import LINKS, PLANTS
 
 
 def cmd_run(args: argparse.Namespace) -> None:
@@ -46,17 +47,25 @@ def cmd_run(args: argparse.Namespace) -> None:
         from tpfc.app.api import run_episode
 
         progress = sys.stderr.isatty()
-        run = run_episode(sc, args.method, args.plant, args.eps, args.seed, progress, args.video)
-    summary = run.summary()
+        run = run_episode(
+            sc,
+            args.method,
+            plant=args.plant,
+            eps=args.eps,
+            seed=args.seed,
+            progress=progress,
+            video=args.video,
+        )
+    ep = run.episode
     warn_missed_goal(sc, run.nominal.x)
     if args.video is not None:
         print(f"video: {args.video}")
     print(
         f"{sc.name} {args.method} on {args.plant} (link {args.link}), eps={args.eps} seed={args.seed}: "
-        f"cost {summary['cost_mean']:.6g} "
-        f"(nominal {run.nominal.cost:.6g}); reached goal {summary['reached_goal']} "
-        f"({summary['goal_distance_m']:.3f} m off), collision {bool(summary['collisions'])}, "
-        f"replans {summary['replans']}, {summary['wall_time_s']:.2f} s"
+        f"cost {ep.cost[0]:.6g} "
+        f"(nominal {run.nominal.cost:.6g}); reached goal {bool(ep.reached[0])} "
+        f"({float(sc.problem.goal_distance(ep.x[0, -1])):.3f} m off), collision {bool(ep.collided[0])}, "
+        f"replans {int(ep.replans[0])}, {run.wall_time_s:.2f} s"
     )
     link = run.link_stats
     if link is not None and link.latency_median_s is not None and link.latency_p99_s is not None:
@@ -67,10 +76,10 @@ def cmd_run(args: argparse.Namespace) -> None:
             f"p99 {link.latency_p99_s * 1e3:.2f} ms; dropped {link.dropped}; "
             f"log {newest(args.out, 'vehicle', '.tlog')}"
         )
+    summary = run.to_json()
     write_json_to(args.json, summary)
     args.out.mkdir(parents=True, exist_ok=True)
     title = f"{sc.name}: {args.method} on {args.plant} ({args.link}), ε = {args.eps}"
-    ep = run.episode
     plot_run(
         sc.problem, sc.summary_meshes(), run.nominal.x, run.nominal.u, args.out / "run.png", ep.x, ep.u, title
     )
@@ -94,10 +103,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s = sub.add_parser("run", help="one closed-loop episode: vehicle and companion over MAVLink by default")
     s.add_argument("scenario")
     solver_option(s)
-    s.add_argument("--plant", choices=("model", "physics"), default="physics")
+    s.add_argument("--plant", choices=PLANTS, default="physics")
     s.add_argument(
         "--link",
-        choices=("mavlink", "none"),
+        choices=LINKS,
         default="mavlink",
         help="mavlink: `tpfc sim` and `tpfc control` as two processes on loopback; none: one process",
     )
@@ -130,6 +139,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--friction", type=float, default=0.9, help="initial SIM_FRICTION")
     s.add_argument("--seed", type=int, default=0, help="initial SIM_SEED")
     s.add_argument("--failsafe-timeout", type=float, default=3.0, help="initial FS_TIMEOUT, seconds")
+    s.add_argument(
+        "--retry-interval",
+        type=float,
+        default=0.1,
+        help="initial CTL_RETRY, seconds: in lockstep, re-send the state whose control has not come "
+        "after this long (a lost datagram), until FS_TIMEOUT",
+    )
     s.add_argument("--origin", default="47.397742,8.545594,488", help="LAT,LON,ALT of the local origin")
     s.add_argument("--episodes", type=int, help="exit after this many episodes (default: serve forever)")
     s.add_argument("--out", type=Path, default=Path("out/sim"), help="vehicle[-NNN].tlog, episode-NNN.json")

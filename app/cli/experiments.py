@@ -33,16 +33,16 @@ def cmd_sweep(args: argparse.Namespace) -> None:
         progress = sys.stderr.isatty()
         store = sweep(
             args.scenario,
-            methods,
-            grid,
-            args.runs,
-            args.store,
-            args.seed,
-            args.workers,
-            args.cluster,
-            progress,
-            not args.no_replan,
-            args.noise,
+            methods=methods,
+            grid=grid,
+            runs=args.runs,
+            store_path=args.store,
+            seed=args.seed,
+            workers=args.workers,
+            cluster=args.cluster,
+            progress=progress,
+            replan=not args.no_replan,
+            noise=args.noise,
         )
     except KeyboardInterrupt:
         from tpfc.app.experiments.store import Store
@@ -57,11 +57,12 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     )
     labels = [stored_name(m, not args.no_replan) for m in methods]
     selection = Selection(grid, args.seed, args.runs, not nominal_collides(store, args.scenario, labels))
-    rep = report(store, sc.name, methods, not args.no_replan, selection)
+    rep = report(store, sc.name, methods, replan=not args.no_replan, selection=selection)
     print_report(rep)
-    write_json_to(args.json, with_null_count(rep | {"seed": args.seed, "runs": args.runs, "eps_grid": grid}))
+    sweep_args = {"seed": args.seed, "runs": args.runs, "eps_grid": grid}
+    write_json_to(args.json, with_null_count(rep.to_json() | sweep_args))
     if args.plots:
-        for path in write_figures(store, sc, args.plots, labels, selection):
+        for path in write_figures(store, sc, args.plots, methods=labels, selection=selection):
             print(f"wrote {path}")
     store.close()
 
@@ -70,8 +71,8 @@ def cmd_bench(args: argparse.Namespace) -> None:
     from tpfc.app.experiments.bench import bench
 
     sc, methods = scenario_of(args), args.methods.split(",")
-    result = bench(sc, methods, args.runs, args.eps, args.seed, not args.no_replan)
-    write_json_to(args.json, with_null_count(result))
+    result = bench(sc, methods, runs=args.runs, eps=args.eps, seed=args.seed, replan=not args.no_replan)
+    write_json_to(args.json, with_null_count(result.to_json()))
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

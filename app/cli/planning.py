@@ -68,20 +68,27 @@ def cmd_plan(args: argparse.Namespace) -> None:
 
 def cmd_mc(args: argparse.Namespace) -> None:
     from tpfc.app.api import monte_carlo
-    from tpfc.app.experiments.runner import describe
     from tpfc.app.graphics.plots import plot_run
 
     sc = scenario_of(args)
     progress = sys.stderr.isatty()
-    mc = monte_carlo(sc, args.method, args.eps, args.runs, args.seed, progress, not args.no_replan)
-    s, nom = mc.summary, mc.nominal
+    mc = monte_carlo(
+        sc,
+        args.method,
+        eps=args.eps,
+        runs=args.runs,
+        seed=args.seed,
+        progress=progress,
+        replan=not args.no_replan,
+    )
+    nom = mc.nominal
     warn_missed_goal(sc, nom.x)
     print(
         f"{sc.name} {args.method} eps={args.eps} runs={args.runs} seed={args.seed}"
-        f"{' no replanning' if args.no_replan else ''}: {describe(s)}; "
-        f"nominal {nom.cost:.6g}, {s['wall_time_s']:.2f} s"
+        f"{' no replanning' if args.no_replan else ''}: {mc.summary.describe()}; "
+        f"nominal {nom.cost:.6g}, {mc.wall_time_s:.2f} s"
     )
-    write_json_to(args.json, with_null_count(s))
+    write_json_to(args.json, with_null_count(mc.to_json()))
     if args.plot:
         title = f"{sc.name}: {args.method}, ε = {args.eps}"
         plot_run(

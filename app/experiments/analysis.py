@@ -30,14 +30,36 @@ store holds.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from tpfc.app.experiments.outcomes import Key, Outcomes
 from tpfc.app.experiments.query import Query, groups
-from tpfc.app.experiments.statistics import Slope, gap_slopes, paired_ratio, summary
-from tpfc.app.experiments.store import Outcomes
+from tpfc.app.experiments.statistics import Slope, gap_slopes, paired_ratio
+from tpfc.app.experiments.summary import PairedRatio, Summary, summary
 
 
-def _paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
+@dataclass(frozen=True, kw_only=True)
+class Row:
+    """One method at one ε: the statistics of its episodes and, against the reference, the
+    ratio of medians on the paired episodes (None for the reference, or with none paired)."""
+
+    method: str
+    eps: float
+    summary: Summary
+    ratio: PairedRatio | None = None
+
+    def to_json(self) -> dict[str, object]:
+        """The row of `sweep --json`'s table."""
+        out = {"method": self.method, "eps": self.eps} | self.summary.to_json()
+        if self.ratio is not None:
+            r = self.ratio
+            out |= {"median_ratio": r.value, "median_ratio_ci": list(r.ci), "paired_runs": r.runs}
+        return out
+
+
+def _paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray, list[Key]]:
     """The costs of the episodes (seed, episode) both have, in one order, and their keys."""
     where = {k: i for i, k in enumerate(b.keys)}
     ia = np.array([i for i, k in enumerate(a.keys) if k in where], dtype=int)
@@ -45,21 +67,21 @@ def _paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray, list[tupl
     return a.cost[ia], b.cost[ib], [a.keys[i] for i in ia]
 
 
-def table(q: Query) -> list[dict]:
+def table(q: Query) -> list[Row]:
     """Per (method, ε) in stored order: the `mc` statistics, and the paired ratio of medians
     against the reference when it is among the query's methods."""
     ref = q.read(q.reference) if q.reference in q.methods else {}
     rows = []
     for method in q.methods:
         for eps, o in sorted(q.read(method).items()):
-            row: dict = {"method": method, "eps": eps}
-            row |= summary(o.cost, o.collided, o.reached, o.diverged, o.replans, groups(q.store, o.keys))
+            ratio = None
             if method != q.reference and eps in ref:
                 mine, theirs, keys = _paired(o, ref[eps])
                 if mine.size:
-                    ratio, ci = paired_ratio(mine, theirs, groups=groups(q.store, keys))
-                    row |= {"median_ratio": ratio, "median_ratio_ci": list(ci), "paired_runs": int(mine.size)}
-            rows.append(row)
+                    value, ci = paired_ratio(mine, theirs, groups=groups(q.store, keys))
+                    ratio = PairedRatio(value=value, ci=ci, runs=int(mine.size))
+            stats = summary(o, groups(q.store, o.keys))
+            rows.append(Row(method=method, eps=eps, summary=stats, ratio=ratio))
     return rows
 
 

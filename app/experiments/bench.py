@@ -22,119 +22,232 @@ divide NMPC's figure by the method's.
 from __future__ import annotations
 
 import time
-from typing import Any
+from dataclasses import dataclass, field, replace
 
-from tpfc.app.domain.initial_guess import scenario_guess
+import numpy as np
+
+from tpfc.app.domain.initial_guess import Guess, scenario_guess
 from tpfc.app.domain.methods import REFERENCE, make_policy
 from tpfc.app.domain.scenarios import Scenario
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.experiments.statistics import paired_ratio, summary
+from tpfc.app.experiments.statistics import Interval, paired_ratio
+from tpfc.app.experiments.summary import Summary, summary, with_interval
 from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.ilqg import CONVERGED as ILQG_CONVERGED
 
 HEADLINE = (REFERENCE.name, "tpfc")  # the paper's Table I ratio: NMPC's total time over T-PFC's
-# NMPC's online time per step over the method's: one episode's, and with the batch's solves averaged in
-ONLINE_RATIOS = {
-    "nmpc_over_online": "online_per_step_s",
-    "nmpc_over_online_replans": "online_per_step_replans_s",
-}
 CONVERGED = ("Solve_Succeeded", *ILQG_CONVERGED)  # an optimum: Ipopt's tolerance met, or iLQG's stop
 
 
-def bench(
-    sc: Scenario, methods: list[str], runs: int, eps: float, seed: int, replan: bool = True
-) -> dict[str, Any]:
-    """Time each method on `sc` and print the table; the `bench` JSON (docs/commands.md)."""
+@dataclass(frozen=True, kw_only=True)
+class Timing:
+    """Where one method's time went (seconds; the module docstring defines each)."""
+
+    total_s: float
+    build_s: float
+    plan_s: float
+    gain_s: float
+    online_per_step_s: float
+    feedback_per_step_s: float
+    online_per_step_replans_s: float
+    mc_s: float
+    replan_mean_s: float | None
+    replan_iterations_mean: float | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class AgainstReference:
+    """A method against NMPC: the paired ratio of medians and NMPC's online time per step over
+    the method's, on episode 0 and with the batch's solves averaged in."""
+
+    median_ratio: float
+    median_ratio_ci: Interval
+    nmpc_over_online: float
+    nmpc_over_online_replans: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class BenchRow:
+    """One method of a `bench`: its times, its nominal, the statistics of its batch and, for a
+    method other than NMPC, how it compares."""
+
+    timing: Timing
+    nominal_cost: float
+    status: str
+    iterations: int
+    summary: Summary
+    costs: np.ndarray = field(repr=False, compare=False)  # per episode, for the pairing with NMPC
+    against: AgainstReference | None = None
+
+    @property
+    def converged(self) -> bool:
+        return self.status in CONVERGED
+
+    def to_json(self) -> dict[str, object]:
+        t = self.timing
+        out: dict[str, object] = {
+            "total_s": t.total_s,
+            "build_s": t.build_s,
+            "plan_s": t.plan_s,
+            "gain_s": t.gain_s,
+            "online_per_step_s": t.online_per_step_s,
+            "feedback_per_step_s": t.feedback_per_step_s,
+            "online_per_step_replans_s": t.online_per_step_replans_s,
+            "mc_s": t.mc_s,
+            "replan_mean_s": t.replan_mean_s,
+            "replan_iterations_mean": t.replan_iterations_mean,
+            "nominal_cost": self.nominal_cost,
+            "converged": self.converged,
+            "status": self.status,
+            "iterations": self.iterations,
+        } | self.summary.to_json()
+        if self.against is not None:
+            a = self.against
+            out |= {
+                "median_ratio": a.median_ratio,
+                "median_ratio_ci": list(a.median_ratio_ci),
+                "nmpc_over_online": a.nmpc_over_online,
+                "nmpc_over_online_replans": a.nmpc_over_online_replans,
+            }
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class Bench:
+    """A `bench` of methods on one scenario, in one run on this machine."""
+
+    scenario: str
+    eps: float
+    runs: int
+    seed: int
+    replan: bool
+    guess_s: float
+    methods: dict[str, BenchRow]
+
+    @property
+    def headline(self) -> tuple[BenchRow, BenchRow] | None:
+        """NMPC's row and T-PFC's, when both ran: the paper's Table I ratios."""
+        slow, fast = HEADLINE
+        if slow in self.methods and fast in self.methods:
+            return self.methods[slow], self.methods[fast]
+        return None
+
+    def to_json(self) -> dict[str, object]:
+        """The `bench` JSON (docs/commands.md)."""
+        out: dict[str, object] = {
+            "scenario": self.scenario,
+            "eps": self.eps,
+            "runs": self.runs,
+            "seed": self.seed,
+            "replan": self.replan,
+            "guess_s": self.guess_s,
+            "methods": {m: r.to_json() for m, r in self.methods.items()},
+        }
+        if self.headline is not None:
+            nmpc, tpfc = self.headline
+            out["nmpc_over_tpfc_total"] = nmpc.timing.total_s / tpfc.timing.total_s
+            if tpfc.against is not None:
+                out["nmpc_over_tpfc_online"] = tpfc.against.nmpc_over_online
+                out["nmpc_over_tpfc_online_replans"] = tpfc.against.nmpc_over_online_replans
+        return out
+
+
+def _time(
+    sc: Scenario, method: str, *, guess: Guess, runs: int, eps: float, seed: int, replan: bool
+) -> BenchRow:
+    """One method's row: compile, plan, one vehicle's episode 0, then the batch."""
     pb = sc.problem
+    start = time.perf_counter()
+    policy = make_policy(sc, method, guess, replan=replan)
+    policy.build()  # compile now, so that plan_s is the solve alone
+    build_s = time.perf_counter() - start
+    policy.plan(pb.x0)
+    single = run_episodes(pb, policy, ModelPlant(pb, eps, seed), [0])
+    feedback_s = (single.online_s - policy.stats().replan_time_s) / pb.N
+    start = time.perf_counter()
+    batch = run_episodes(pb, policy, ModelPlant(pb, eps, seed), range(runs))
+    mc_s = time.perf_counter() - start
+    stats, nominal = policy.stats(), policy.nominal
+    timing = Timing(
+        total_s=stats.plan_time_s + stats.gain_time_s + single.online_s,
+        build_s=build_s,
+        plan_s=stats.plan_time_s,
+        gain_s=stats.gain_time_s,
+        online_per_step_s=single.online_s / pb.N,
+        feedback_per_step_s=feedback_s,
+        online_per_step_replans_s=feedback_s + stats.replan_time_s / (runs * pb.N),
+        mc_s=mc_s,
+        replan_mean_s=stats.replan_mean_s,
+        replan_iterations_mean=int(stats.iterations.sum()) / stats.solves if stats.solves else None,
+    )
+    return BenchRow(
+        timing=timing,
+        nominal_cost=nominal.cost,
+        status=nominal.status,
+        iterations=nominal.iterations,
+        summary=summary(batch),
+        costs=batch.cost,
+    )
+
+
+def _against(row: BenchRow, reference: BenchRow) -> AgainstReference:
+    ratio, ci = paired_ratio(row.costs, reference.costs)
+    mine, theirs = row.timing, reference.timing
+    return AgainstReference(
+        median_ratio=ratio,
+        median_ratio_ci=ci,
+        nmpc_over_online=theirs.online_per_step_s / mine.online_per_step_s,
+        nmpc_over_online_replans=theirs.online_per_step_replans_s / mine.online_per_step_replans_s,
+    )
+
+
+def bench(
+    sc: Scenario, methods: list[str], *, runs: int, eps: float, seed: int, replan: bool = True
+) -> Bench:
+    """Time each method on `sc` and print the table."""
     guess = scenario_guess(sc)
-    out: dict[str, Any] = {
-        "scenario": sc.name,
-        "eps": eps,
-        "runs": runs,
-        "seed": seed,
-        "replan": replan,
-        "guess_s": guess.time_s,
-    }
-    rows: dict[str, dict[str, Any]] = {}
-    costs = {}
-    for method in methods:
-        start = time.perf_counter()
-        policy = make_policy(sc, method, guess, replan=replan)
-        policy.build()  # compile now, so that plan_s is the solve alone
-        build_s = time.perf_counter() - start
-        policy.plan(pb.x0)
-        single = run_episodes(pb, policy, ModelPlant(pb, eps, seed), [0])
-        feedback_s = (single.online_s - policy.stats().replan_time_s) / pb.N
-        start = time.perf_counter()
-        batch = run_episodes(pb, policy, ModelPlant(pb, eps, seed), range(runs))
-        mc_s = time.perf_counter() - start
-        stats, nominal = policy.stats(), policy.nominal
-        rows[method] = {
-            "total_s": stats.plan_time_s + stats.gain_time_s + single.online_s,
-            "build_s": build_s,
-            "plan_s": stats.plan_time_s,
-            "gain_s": stats.gain_time_s,
-            "online_per_step_s": single.online_s / pb.N,
-            "feedback_per_step_s": feedback_s,
-            "online_per_step_replans_s": feedback_s + stats.replan_time_s / (runs * pb.N),
-            "mc_s": mc_s,
-            "replan_mean_s": stats.replan_mean_s,
-            "replan_iterations_mean": int(stats.iterations.sum()) / stats.solves if stats.solves else None,
-            "nominal_cost": nominal.cost,
-            "converged": nominal.status in CONVERGED,
-            "status": nominal.status,
-            "iterations": nominal.iterations,
-        } | summary(batch.cost, batch.collided, batch.reached, batch.diverged, batch.replans)
-        costs[method] = batch.cost
-    for method, row in rows.items():
-        if REFERENCE.name in costs and method != REFERENCE.name:
-            ratio, ci = paired_ratio(costs[method], costs[REFERENCE.name])
-            row |= {"median_ratio": ratio, "median_ratio_ci": list(ci)}
-            reference = rows[REFERENCE.name]
-            for key, online in ONLINE_RATIOS.items():
-                row[key] = reference[online] / row[online]
-    out["methods"] = rows
-    slow, fast = HEADLINE
-    if slow in rows and fast in rows:
-        out["nmpc_over_tpfc_total"] = rows[slow]["total_s"] / rows[fast]["total_s"]
-        for key in ONLINE_RATIOS:
-            out[key.replace("nmpc_over", "nmpc_over_tpfc")] = rows[fast][key]
+    rows = {m: _time(sc, m, guess=guess, runs=runs, eps=eps, seed=seed, replan=replan) for m in methods}
+    if REFERENCE.name in rows:
+        reference = rows[REFERENCE.name]
+        rows = {
+            m: r if m == REFERENCE.name else replace(r, against=_against(r, reference))
+            for m, r in rows.items()
+        }
+    out = Bench(
+        scenario=sc.name, eps=eps, runs=runs, seed=seed, replan=replan, guess_s=guess.time_s, methods=rows
+    )
     print_bench(out)
     return out
 
 
-def _ci(value: float, interval: list[float]) -> str:
-    lo, hi = interval
-    return f"{value:.6g} [{lo:.6g}, {hi:.6g}]"
-
-
-def print_bench(out: dict[str, Any]) -> None:
+def print_bench(out: Bench) -> None:
     """The table of a `bench` result: times, the median cost with its 95 % bootstrap interval, and
     the paired ratio of medians to NMPC's with its interval."""
-    rows: dict[str, dict[str, Any]] = out["methods"]
     print(
-        f"{out['scenario']}: ε = {out['eps']}, {out['runs']} model episodes, "
-        f"{'replanning' if out['replan'] else 'no replanning'}, guess {out['guess_s']:.2f} s"
+        f"{out.scenario}: ε = {out.eps}, {out.runs} model episodes, "
+        f"{'replanning' if out.replan else 'no replanning'}, guess {out.guess_s:.2f} s"
     )
     print(
         f"{'method':12s} {'total s':>8s} {'build s':>8s} {'plan s':>8s} {'gains ms':>9s} "
         f"{'online ms/step':>15s} {'+replans ms/step':>17s} {'MC s':>7s} {'nominal':>11s} {'conv':>5s} "
         f"{'median cost [95% CI]':>34s} {'/ nmpc median [95% CI]':>30s} {'replans':>8s}"
     )
-    for method, r in rows.items():
-        ratio = _ci(r["median_ratio"], r["median_ratio_ci"]) if "median_ratio" in r else ""
+    for method, r in out.methods.items():
+        t, s, a = r.timing, r.summary, r.against
+        ratio = with_interval(a.median_ratio, a.median_ratio_ci) if a is not None else ""
         print(
-            f"{method:12s} {r['total_s']:8.3f} {r['build_s']:8.3f} {r['plan_s']:8.3f} "
-            f"{r['gain_s'] * 1e3:9.2f} {r['online_per_step_s'] * 1e3:15.4f} "
-            f"{r['online_per_step_replans_s'] * 1e3:17.4f} {r['mc_s']:7.2f} "
-            f"{r['nominal_cost']:11.6g} {'yes' if r['converged'] else 'NO':>5s} "
-            f"{_ci(r['cost_median'], r['cost_median_ci']):>34s} {ratio:>30s} {r['replans_mean']:8.2f}"
+            f"{method:12s} {t.total_s:8.3f} {t.build_s:8.3f} {t.plan_s:8.3f} "
+            f"{t.gain_s * 1e3:9.2f} {t.online_per_step_s * 1e3:15.4f} "
+            f"{t.online_per_step_replans_s * 1e3:17.4f} {t.mc_s:7.2f} "
+            f"{r.nominal_cost:11.6g} {'yes' if r.converged else 'NO':>5s} "
+            f"{with_interval(s.cost_median, s.cost_median_ci):>34s} {ratio:>30s} {s.replans_mean:8.2f}"
         )
-    if "nmpc_over_tpfc_total" in out:
-        print(f"NMPC / T-PFC total time: {out['nmpc_over_tpfc_total']:.1f}x")
-    for method, r in rows.items():
-        if "nmpc_over_online" in r:
+    if out.headline is not None:
+        nmpc, tpfc = out.headline
+        print(f"NMPC / T-PFC total time: {nmpc.timing.total_s / tpfc.timing.total_s:.1f}x")
+    for method, r in out.methods.items():
+        if r.against is not None:
             print(
-                f"NMPC / {method} online time per step: {r['nmpc_over_online']:.3g}x on episode 0, "
-                f"{r['nmpc_over_online_replans']:.3g}x with the batch's replans averaged in"
+                f"NMPC / {method} online time per step: {r.against.nmpc_over_online:.3g}x on episode 0, "
+                f"{r.against.nmpc_over_online_replans:.3g}x with the batch's replans averaged in"
             )

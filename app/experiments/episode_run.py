@@ -8,7 +8,10 @@ import numpy as np
 
 from tpfc.app.domain.initial_guess import reaches_goal
 from tpfc.app.domain.scenarios import Scenario
-from tpfc.app.experiments.runner import Episodes, summarize
+from tpfc.app.experiments.outcomes import Episodes
+from tpfc.app.experiments.runner import batch_json
+from tpfc.app.experiments.summary import summary
+from tpfc.app.plants import Link, Plant
 
 
 @dataclass(frozen=True)
@@ -30,14 +33,14 @@ class LinkStats:
     lockstep: bool
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class EpisodeRun:
     """One episode of `tpfc run`: its outcome as a batch of one, the nominal it tracked, its wall time."""
 
     scenario: Scenario
     method: str
-    plant: str  # "model" or "physics"
-    link: str  # "none" or "mavlink"
+    plant: Plant
+    link: Link
     eps: float
     seed: int
     episode: Episodes
@@ -45,7 +48,7 @@ class EpisodeRun:
     wall_time_s: float
     link_stats: LinkStats | None = None  # over MAVLink only
 
-    def summary(self) -> dict[str, object]:
+    def to_json(self) -> dict[str, object]:
         """The `run` JSON (docs/commands.md): the `mc` summary of one episode plus what happened in it."""
         sc, ep = self.scenario, self.episode
         out: dict[str, object] = {
@@ -54,7 +57,9 @@ class EpisodeRun:
             "nominal_cost": self.nominal.cost,
             "nominal_reaches_goal": reaches_goal(sc.problem, self.nominal.x),
         }
-        out |= summarize(self.method, self.eps, ep, self.wall_time_s)
+        out |= batch_json(
+            method=self.method, eps=self.eps, stats=summary(ep), batch=ep, wall_time_s=self.wall_time_s
+        )
         return out | {
             "plant": self.plant,
             "link": self.link,

@@ -5,12 +5,13 @@ bootstrap's groups (antithetic pairs resample together)."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 import numpy as np
 
 from tpfc.app.domain.methods import REFERENCE
-from tpfc.app.experiments.store import Outcomes, Store
+from tpfc.app.experiments.outcomes import Key, Outcomes
+from tpfc.app.experiments.store import Store
 from tpfc.app.plants.model import pair_of
 
 
@@ -66,6 +67,7 @@ class Query:
     store: Store
     scenario: str
     methods: list[str]
+    _: KW_ONLY
     reference: str = REFERENCE.name
     selection: Selection = EVERYTHING
 
@@ -82,7 +84,7 @@ class Query:
         return data, sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
 
 
-def groups(store: Store, keys: list[tuple[int, int]]) -> np.ndarray | None:
+def groups(store: Store, keys: list[Key]) -> np.ndarray | None:
     """The bootstrap's group of each (seed, episode): its antithetic pair in an antithetic store,
     None (every episode its own) otherwise."""
     if store.noise() != "antithetic":

@@ -3,11 +3,15 @@ throughput, as `sweep --json` writes it and `sweep` prints it."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 from tpfc.app.domain.methods import REFERENCE, REGISTRY
-from tpfc.app.experiments.analysis import fingerprint, table
+from tpfc.app.experiments.analysis import Row, fingerprint, table
 from tpfc.app.experiments.query import EVERYTHING, Query, Selection
-from tpfc.app.experiments.separation import separations
+from tpfc.app.experiments.separation import Separation, separations
+from tpfc.app.experiments.statistics import Slope
 from tpfc.app.experiments.store import Store, stored_name
+from tpfc.app.experiments.summary import with_interval
 
 STATISTIC = (
     "per method and ε: median cost with its 95 % percentile-bootstrap interval (a diverged episode "
@@ -24,98 +28,150 @@ STATISTIC = (
 )
 
 
+@dataclass(frozen=True, kw_only=True)
+class Throughput:
+    """A method's timed episodes (every one the store holds in the selected units) per worker-second."""
+
+    episodes: int
+    worker_s: float
+
+    @property
+    def episodes_per_s(self) -> float:
+        return self.episodes / self.worker_s
+
+
+@dataclass(frozen=True, kw_only=True)
+class Report:
+    """What a sweep's store says, under the methods' own names (`STATISTIC` says what each number is)."""
+
+    scenario: str
+    replan: bool  # which of the stored episodes these are (`store.stored_name`)
+    noise: str
+    reference: str
+    table: list[Row]
+    slopes: dict[str, Slope]  # the fingerprint in the costs
+    clean: str  # the rule for the fingerprint's episodes
+    throughput: dict[str, Throughput]
+    separation: dict[str, Separation]  # the fingerprint in the states
+
+    @property
+    def paper_claim_slope(self) -> dict[str, float | None]:
+        """Each fitted method's cost slope as the paper claims it."""
+        return {m: REGISTRY[m].cost_slope if m in REGISTRY else None for m in self.slopes}
+
+    @property
+    def theory_separation_slope(self) -> dict[str, float | None]:
+        """Each separated method's state slope as the theory implies it."""
+        return {m: REGISTRY[m].state_slope if m in REGISTRY else None for m in self.separation}
+
+    def to_json(self) -> dict[str, object]:
+        """The `sweep --json` payload (less the sweep's own arguments, which the command adds)."""
+        return {
+            "scenario": self.scenario,
+            "replan": self.replan,
+            "noise": self.noise,
+            "reference": self.reference,
+            "statistic": STATISTIC,
+            "table": [r.to_json() for r in self.table],
+            "slopes": {
+                m: {
+                    "slope": fit.slope,
+                    "ci": list(fit.ci),
+                    "eps": fit.eps,
+                    "gap": fit.gap,
+                    "clean_episodes": fit.clean.astype(int),
+                }
+                for m, fit in self.slopes.items()
+            },
+            "paper_claim_slope": self.paper_claim_slope,
+            "clean": self.clean,
+            "throughput": {
+                m: {"episodes": t.episodes, "worker_s": t.worker_s, "episodes_per_s": t.episodes_per_s}
+                for m, t in self.throughput.items()
+            },
+            "separation": {
+                m: {
+                    "slope": sep.slope,
+                    "ci": list(sep.ci),
+                    "eps": sep.eps,
+                    "median": sep.median,
+                    "median_ci": sep.median_ci,
+                    "spread": sep.spread,
+                    "episodes": sep.episodes,
+                }
+                for m, sep in self.separation.items()
+            },
+            "theory_separation_slope": self.theory_separation_slope,
+        }
+
+
 def report(
-    store: Store, scenario: str, methods: list[str], replan: bool = True, selection: Selection = EVERYTHING
-) -> dict:
-    """The `sweep --json` payload: the table and the slopes under the methods' own names, with
+    store: Store,
+    scenario: str,
+    methods: list[str],
+    *,
+    replan: bool = True,
+    selection: Selection = EVERYTHING,
+) -> Report:
+    """The report of a sweep: the table and the slopes under the methods' own names, with
     `replan` saying which of the stored episodes they are (`store.stored_name`), each method's
     throughput: its timed episodes (every one the store holds) per worker-second, and the
     fingerprint in the states (`separation`, with the slopes the theory implies)."""
     names = {stored_name(m, replan): m for m in methods}
     labels = list(names)
-    reference = stored_name(REFERENCE.name, replan)
-    q = Query(store, scenario, labels, reference, selection)
-    rows = [r | {"method": names[r["method"]]} for r in table(q)]
-    slopes = {
-        names[label]: {
-            "slope": fit.slope,
-            "ci": list(fit.ci),
-            "eps": fit.eps,
-            "gap": fit.gap,
-            "clean_episodes": fit.clean.astype(int),
-        }
-        for label, fit in fingerprint(q).items()
-    }
-    claim = {m: REGISTRY[m].cost_slope if m in REGISTRY else None for m in slopes}
-    apart = {
-        names[label]: {
-            "slope": sep.slope,
-            "ci": list(sep.ci),
-            "eps": sep.eps,
-            "median": sep.median,
-            "median_ci": sep.median_ci,
-            "spread": sep.spread,
-            "episodes": sep.episodes,
-        }
-        for label, sep in separations(q).items()
-    }
+    q = Query(store, scenario, labels, reference=stored_name(REFERENCE.name, replan), selection=selection)
     throughput = {}
     for label in labels:
         n, seconds = selection.timed(store, scenario, label)
         if n and seconds > 0:
-            throughput[names[label]] = {"episodes": n, "worker_s": seconds, "episodes_per_s": n / seconds}
-    return {
-        "scenario": scenario,
-        "replan": replan,
-        "noise": store.noise(),
-        "reference": REFERENCE.name,
-        "statistic": STATISTIC,
-        "table": rows,
-        "slopes": slopes,
-        "paper_claim_slope": claim,
-        "clean": "finite, not diverged"
+            throughput[names[label]] = Throughput(episodes=n, worker_s=seconds)
+    return Report(
+        scenario=scenario,
+        replan=replan,
+        noise=store.noise(),
+        reference=REFERENCE.name,
+        table=[replace(r, method=names[r.method]) for r in table(q)],
+        slopes={names[label]: fit for label, fit in fingerprint(q).items()},
+        clean="finite, not diverged"
         + (", collision-free" if selection.collision_free else " (the nominal itself enters a solid)"),
-        "throughput": throughput,
-        "separation": apart,
-        "theory_separation_slope": {m: REGISTRY[m].state_slope if m in REGISTRY else None for m in apart},
-    }
+        throughput=throughput,
+        separation={names[label]: sep for label, sep in separations(q).items()},
+    )
 
 
-def _ci(value: float, interval: list[float], fmt: str = ".6g") -> str:
-    return f"{value:{fmt}} [{interval[0]:{fmt}}, {interval[1]:{fmt}}]"
-
-
-def print_report(rep: dict) -> None:
+def print_report(rep: Report) -> None:
     """The table and slopes of a `report`, one line per method and ε."""
     print(
         f"{'method':12s} {'eps':>6s} {'runs':>5s} {'median cost [95% CI]':>36s} "
         f"{'/ nmpc median [95% CI]':>26s} {'trim. mean (excl.)':>20s} "
         f"{'collision [95% CI]':>20s} {'goal [95% CI]':>20s} {'diverged':>8s} {'replans':>8s}"
     )
-    for r in rep["table"]:
-        ratio = _ci(r["median_ratio"], r["median_ratio_ci"], ".4f") if "median_ratio" in r else ""
+    for r in rep.table:
+        s = r.summary
+        ratio = with_interval(r.ratio.value, r.ratio.ci, ".4f") if r.ratio is not None else ""
         print(
-            f"{r['method']:12s} {r['eps']:6.3f} {r['runs']:5d} "
-            f"{_ci(r['cost_median'], r['cost_median_ci']):>36s} {ratio:>26s} "
-            f"{r['cost_trimmed_mean']:12.6g} ({r['cost_trimmed_excluded']:3d}) "
-            f"{_ci(r['collision_rate'], r['collision_rate_ci'], '.2f'):>20s} "
-            f"{_ci(r['goal_rate'], r['goal_rate_ci'], '.2f'):>20s} "
-            f"{r['diverged_rate']:8.3f} {r['replans_mean']:8.2f}"
+            f"{r.method:12s} {r.eps:6.3f} {s.runs:5d} "
+            f"{with_interval(s.cost_median, s.cost_median_ci):>36s} {ratio:>26s} "
+            f"{s.cost_trimmed_mean:12.6g} ({s.cost_trimmed_excluded:3d}) "
+            f"{with_interval(s.collision_rate, s.collision_rate_ci, '.2f'):>20s} "
+            f"{with_interval(s.goal_rate, s.goal_rate_ci, '.2f'):>20s} "
+            f"{s.diverged_rate:8.3f} {s.replans_mean:8.2f}"
         )
-    for method, t in rep["throughput"].items():
-        print(f"{method}: {t['episodes_per_s']:.3g} episodes/s per worker ({t['episodes']} timed episodes)")
-    if rep["slopes"]:
-        print(f"clean episodes: every method's {rep['clean']}")
-    for method, s in rep["slopes"].items():
-        clean = ", ".join(str(int(c)) for c in s["clean_episodes"])
+    for method, t in rep.throughput.items():
+        print(f"{method}: {t.episodes_per_s:.3g} episodes/s per worker ({t.episodes} timed episodes)")
+    if rep.slopes:
+        print(f"clean episodes: every method's {rep.clean}")
+    claim, theory = rep.paper_claim_slope, rep.theory_separation_slope
+    for method, fit in rep.slopes.items():
+        clean = ", ".join(str(int(c)) for c in fit.clean)
         print(
-            f"|mean paired J_{method} − J_nmpc| ~ ε^{_ci(s['slope'], s['ci'], '.2f')} "
-            f"(paper: {rep['paper_claim_slope'][method] or '—'}; clean episodes per ε: {clean})"
+            f"|mean paired J_{method} − J_nmpc| ~ ε^{with_interval(fit.slope, fit.ci, '.2f')} "
+            f"(paper: {claim[method] or '—'}; clean episodes per ε: {clean})"
         )
-    for method, s in rep["separation"].items():
-        spread = ", ".join(f"{v:.3g}" for v in s["spread"])
+    for method, sep in rep.separation.items():
+        spread = ", ".join(f"{v:.3g}" for v in sep.spread)
         print(
-            f"median max_t |x_{method} − x_nmpc| ~ ε^{_ci(s['slope'], s['ci'], '.2f')} "
-            f"(theory: {rep['theory_separation_slope'][method] or '—'}; 90th percentile / median per ε: "
-            f"{spread}; {s['episodes']} paired episodes)"
+            f"median max_t |x_{method} − x_nmpc| ~ ε^{with_interval(sep.slope, sep.ci, '.2f')} "
+            f"(theory: {theory[method] or '—'}; 90th percentile / median per ε: "
+            f"{spread}; {sep.episodes} paired episodes)"
         )

@@ -12,30 +12,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-from tpfc.app.experiments.statistics import summary
+from tpfc.app.experiments.outcomes import Episodes, Key
+from tpfc.app.experiments.summary import Summary
 from tpfc.controllers.policy import BatchPlant, Policy
 from tpfc.controllers.problem import Problem
-
-
-@dataclass(frozen=True)
-class Episodes:
-    """Outcomes of a batch: trajectories x (M, N+1, n), controls u (M, N, m), per-episode arrays."""
-
-    indices: np.ndarray
-    x: np.ndarray
-    u: np.ndarray
-    cost: np.ndarray
-    collided: np.ndarray
-    reached: np.ndarray
-    diverged: np.ndarray
-    replans: np.ndarray
-    online_s: float  # wall time spent inside policy.act
 
 
 def run_episodes(
@@ -43,6 +27,7 @@ def run_episodes(
     policy: Policy,
     plant: BatchPlant,
     episodes: Sequence[int],
+    *,
     progress: bool = False,
 ) -> Episodes:
     """Run the episodes with these indices in lockstep; `policy.plan` must have run already."""
@@ -58,17 +43,25 @@ def run_episodes(
         online += time.perf_counter() - start
         X[:, t + 1] = plant.step(command)
         U[:, t] = plant.applied
-    replans = policy.stats().replans
-    return evaluate(problem, X, U, plant.collided(np.nan_to_num(X, nan=np.inf)), replans, episodes, online)
+    return evaluate(
+        problem,
+        X,
+        U,
+        keys=[(plant.seed, int(e)) for e in episodes],
+        collided=plant.collided(np.nan_to_num(X, nan=np.inf)),
+        replans=policy.stats().replans,
+        online_s=online,
+    )
 
 
 def evaluate(
     problem: Problem,
     X: np.ndarray,
     U: np.ndarray,
+    *,
+    keys: list[Key],
     collided: np.ndarray,
     replans: np.ndarray,
-    episodes: Sequence[int],
     online_s: float,
 ) -> Episodes:
     """Costs, goal and divergence of recorded trajectories (from this runner or a MAVLink vehicle)."""
@@ -78,7 +71,7 @@ def evaluate(
         cost = problem.trajectory_cost(np.nan_to_num(X), U)
     cost[diverged] = np.nan
     return Episodes(
-        indices=np.asarray(episodes),
+        keys=keys,
         x=X,
         u=U,
         cost=cost,
@@ -90,31 +83,16 @@ def evaluate(
     )
 
 
-def summarize(method: str, eps: float, batch: Episodes, wall_time_s: float) -> dict[str, object]:
-    """The `mc` JSON summary (docs/commands.md): robust statistics over every episode, the lost ones
-    ranking worst; `costs` per episode (None where the cost is not finite)."""
-    stats = summary(batch.cost, batch.collided, batch.reached, batch.diverged, batch.replans)
+def batch_json(
+    *, method: str, eps: float, stats: Summary, batch: Episodes, wall_time_s: float
+) -> dict[str, object]:
+    """The part of the `mc` and `run` JSON about the batch: its statistics, its wall time and
+    `costs` per episode (None where the cost is not finite)."""
     return (
         {"method": method, "eps": eps}
-        | stats
+        | stats.to_json()
         | {
             "wall_time_s": wall_time_s,
             "costs": [float(c) if np.isfinite(c) else None for c in batch.cost],
         }
-    )
-
-
-def describe(s: dict[str, Any]) -> str:
-    """One line of an `mc` summary: which statistic each number is, with its interval."""
-
-    def ci(key: str, fmt: str = ".3f") -> str:
-        lo, hi = s[f"{key}_ci"]
-        return f"{s[key]:{fmt}} [{lo:{fmt}}, {hi:{fmt}}]"
-
-    return (
-        f"cost median {ci('cost_median', '.6g')} (95 % bootstrap), cost mean {s['cost_mean']:.6g} "
-        f"(std {s['cost_std']:.4g}; {s['cost_mean_excluded']} non-finite left out), trimmed mean "
-        f"{s['cost_trimmed_mean']:.6g} ({s['cost_trimmed_excluded']} trimmed); collision rate "
-        f"{ci('collision_rate')}, goal rate {ci('goal_rate')}, diverged {ci('diverged_rate')} "
-        f"(Wilson 95 %); replans/episode {s['replans_mean']:.2f}"
     )

@@ -29,7 +29,7 @@ from tpfc.app.experiments.statistics import median_slopes, ranked
 SPREAD_QUANTILE = 0.9
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Separation:
     """One method's separation from the reference over the ε grid."""
 
@@ -74,5 +74,13 @@ def separations(q: Query) -> dict[str, Separation]:
         fit, intervals = median_slopes(grid, D[m], groups=groups(q.store, order))
         with np.errstate(divide="ignore", invalid="ignore"):  # a median of 0 or ∞: spread ∞ or NaN
             spread = np.quantile(ranked(D[m]), SPREAD_QUANTILE, axis=1, method="inverted_cdf") / fit.gap
-        out[m] = Separation(fit.slope, fit.ci, fit.eps, fit.gap, intervals, spread, len(order))
+        out[m] = Separation(
+            slope=fit.slope,
+            ci=fit.ci,
+            eps=fit.eps,
+            median=fit.gap,
+            median_ci=intervals,
+            spread=spread,
+            episodes=len(order),
+        )
     return out

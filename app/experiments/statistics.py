@@ -96,6 +96,7 @@ def weighted_medians(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 def median_ci(
     costs: Sequence[float] | np.ndarray,
+    *,
     confidence: float = CONFIDENCE,
     resamples: int = RESAMPLES,
     seed: int = SEED,
@@ -153,6 +154,7 @@ def trimmed_mean(costs: Sequence[float] | np.ndarray, proportion: float = TRIM) 
 def paired_ratio(
     costs: Sequence[float] | np.ndarray,
     reference: Sequence[float] | np.ndarray,
+    *,
     confidence: float = CONFIDENCE,
     resamples: int = RESAMPLES,
     seed: int = SEED,
@@ -194,7 +196,7 @@ def loglog_slope(eps: Sequence[float] | np.ndarray, gaps: Sequence[float] | np.n
     return float(_ols_slopes(x, y[None], ok[None])[0])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Slope:
     """A fitted log-log slope of a gap against ε, its bootstrap interval and the points it came from."""
 
@@ -209,6 +211,7 @@ def gap_slopes(
     eps: Sequence[float] | np.ndarray,
     differences: dict[str, np.ndarray],
     clean: np.ndarray,
+    *,
     confidence: float = CONFIDENCE,
     resamples: int = RESAMPLES,
     seed: int = SEED,
@@ -239,13 +242,20 @@ def gap_slopes(
             ok = (counts > 0) & np.isfinite(gaps) & (gaps > 0) & (e > 0)
             logs = np.log(np.where(ok, gaps, 1.0))
         slopes = _ols_slopes(np.log(np.where(e > 0, e, 1.0)), logs, ok)
-        out[method] = Slope(float(slopes[0]), _percentiles(slopes[1:], confidence), e, gaps[0], counts[0])
+        out[method] = Slope(
+            slope=float(slopes[0]),
+            ci=_percentiles(slopes[1:], confidence),
+            eps=e,
+            gap=gaps[0],
+            clean=counts[0],
+        )
     return out
 
 
 def median_slopes(
     eps: Sequence[float] | np.ndarray,
     values: np.ndarray,
+    *,
     confidence: float = CONFIDENCE,
     resamples: int = RESAMPLES,
     seed: int = SEED,
@@ -273,36 +283,11 @@ def median_slopes(
         torn = (up & down) | (~ok & (side == 0)).any(axis=1)
     slopes = np.where(torn, np.nan, np.where(up, np.inf, np.where(down, -np.inf, slopes)))
     intervals = np.array([_percentiles(medians[1:, j], confidence) for j in range(e.size)])
-    fit = Slope(float(slopes[0]), _percentiles(slopes[1:], confidence), e, medians[0], np.full(e.size, K))
+    fit = Slope(
+        slope=float(slopes[0]),
+        ci=_percentiles(slopes[1:], confidence),
+        eps=e,
+        gap=medians[0],
+        clean=np.full(e.size, K),
+    )
     return fit, intervals
-
-
-def summary(
-    cost: np.ndarray,
-    collided: np.ndarray,
-    reached: np.ndarray,
-    diverged: np.ndarray,
-    replans: np.ndarray,
-    groups: Groups = None,
-) -> dict[str, object]:
-    """The statistics of one batch of episodes under the keys of the `mc` JSON (docs/commands.md); the
-    median's bootstrap resamples `groups` when given (the Wilson intervals treat episodes as
-    independent)."""
-    median, median_interval = median_ci(cost, groups=groups)
-    mean, std, mean_excluded = finite_mean(cost)
-    trimmed, trimmed_excluded = trimmed_mean(cost)
-    out: dict[str, object] = {
-        "runs": int(np.size(cost)),
-        "cost_median": median,
-        "cost_median_ci": list(median_interval),
-        "cost_mean": mean,
-        "cost_mean_excluded": mean_excluded,
-        "cost_trimmed_mean": trimmed,
-        "cost_trimmed_excluded": trimmed_excluded,
-        "cost_std": std,
-    }
-    for key, flags in (("collision", collided), ("goal", reached), ("diverged", diverged)):
-        value, interval = rate(flags)
-        out[f"{key}_rate"], out[f"{key}_rate_ci"] = value, list(interval)
-    out["replans_mean"] = float(np.mean(replans)) if np.size(replans) else float("nan")
-    return out

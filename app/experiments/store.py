@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from tpfc.app.domain.methods import find_method
+from tpfc.app.experiments.outcomes import Episodes, Outcomes
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS episodes (
@@ -54,60 +55,23 @@ def stored_name(method: str, replan: bool) -> str:
     return method if replan or find_method(method).solves_every_step else method + NO_REPLAN
 
 
-@dataclass(frozen=True)
-class EpisodeRow:
-    scenario: str
-    method: str
-    eps: float
-    seed: int
-    episode: int
-    cost: float | None
-    collided: bool
-    reached: bool
-    diverged: bool
-    replans: int
-    x: bytes
-    u: bytes
+def _outcomes(rows: list[tuple]) -> Outcomes:
+    """From (seed, episode, cost, collided, reached, diverged, replans) rows."""
+    seed, episode, cost, collided, reached, diverged, replans = zip(*rows, strict=True)
+    return Outcomes(
+        keys=list(zip(seed, episode, strict=True)),
+        cost=np.array([np.nan if c is None else c for c in cost], dtype=float),
+        collided=np.array(collided, dtype=bool),
+        reached=np.array(reached, dtype=bool),
+        diverged=np.array(diverged, dtype=bool),
+        replans=np.array(replans, dtype=int),
+    )
 
 
-@dataclass(frozen=True)
-class Outcomes:
-    """Stored episodes of one method at one ε: keys (seed, episode) and per-episode arrays."""
-
-    keys: list[tuple[int, int]]
-    cost: np.ndarray  # NaN where no finite cost was stored
-    collided: np.ndarray
-    reached: np.ndarray
-    diverged: np.ndarray
-    replans: np.ndarray
-
-    def take(self, keep: np.ndarray) -> Outcomes:
-        """The episodes where `keep` (a mask over them) holds."""
-        return Outcomes(
-            [k for k, kept in zip(self.keys, keep, strict=True) if kept],
-            self.cost[keep],
-            self.collided[keep],
-            self.reached[keep],
-            self.diverged[keep],
-            self.replans[keep],
-        )
-
-    @classmethod
-    def of(cls, rows: list[tuple]) -> Outcomes:
-        """From (seed, episode, cost, collided, reached, diverged, replans) rows."""
-        seed, episode, cost, collided, reached, diverged, replans = zip(*rows, strict=True)
-        return cls(
-            keys=list(zip(seed, episode, strict=True)),
-            cost=np.array([np.nan if c is None else c for c in cost], dtype=float),
-            collided=np.array(collided, dtype=bool),
-            reached=np.array(reached, dtype=bool),
-            diverged=np.array(diverged, dtype=bool),
-            replans=np.array(replans, dtype=int),
-        )
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class NominalRow:
+    """The nominal a method's stored episodes followed, and the seconds its plan took."""
+
     scenario: str
     method: str
     cost: float
@@ -178,26 +142,47 @@ class Store:
         return {r[0] for r in rows}
 
     def add(
-        self, episodes: list[EpisodeRow], nominal: NominalRow | None = None, seconds: float | None = None
+        self,
+        episodes: Episodes,
+        *,
+        scenario: str,
+        method: str,
+        eps: float,
+        nominal: NominalRow | None = None,
+        seconds: float | None = None,
     ) -> int:
-        """Write finished episodes (and their nominal, and the worker's seconds for them: one unit of
-        work) in one transaction; returns rows added."""
+        """Write finished episodes of one method at one ε (and their nominal, and the worker's
+        seconds for them: one unit of work) in one transaction; returns rows added."""
+        rows = [
+            (
+                scenario,
+                method,
+                eps,
+                seed,
+                episode,
+                float(episodes.cost[i]) if np.isfinite(episodes.cost[i]) else None,
+                bool(episodes.collided[i]),
+                bool(episodes.reached[i]),
+                bool(episodes.diverged[i]),
+                int(episodes.replans[i]),
+                pack(episodes.x[i]),
+                pack(episodes.u[i]),
+            )
+            for i, (seed, episode) in enumerate(episodes.keys)
+        ]
         with self.db:
             if nominal is not None:
                 self.db.execute(
                     "INSERT OR IGNORE INTO nominals VALUES (?,?,?,?,?,?)", tuple(vars(nominal).values())
                 )
-            if seconds is not None and episodes:
-                e = episodes[0]
+            if seconds is not None and rows:
+                seed, first = episodes.keys[0]
                 self.db.execute(
                     "INSERT OR IGNORE INTO units VALUES (?,?,?,?,?,?,?)",
-                    (e.scenario, e.method, e.eps, e.seed, e.episode, len(episodes), seconds),
+                    (scenario, method, eps, seed, first, len(rows), seconds),
                 )
             before = self.db.total_changes
-            self.db.executemany(
-                "INSERT OR IGNORE INTO episodes VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
-                [tuple(vars(e).values()) for e in episodes],
-            )
+            self.db.executemany("INSERT OR IGNORE INTO episodes VALUES (?,?,?,?,?,?,?,?,?,?,?,?)", rows)
             return self.db.total_changes - before
 
     def outcomes(self, scenario: str, method: str) -> dict[float, Outcomes]:
@@ -210,7 +195,7 @@ class Store:
             (scenario, method),
         ):
             rows.setdefault(eps, []).append(rest)
-        return {eps: Outcomes.of(items) for eps, items in rows.items()}
+        return {eps: _outcomes(items) for eps, items in rows.items()}
 
     def controls(self, scenario: str, method: str, eps: float) -> np.ndarray:
         """All stored control sequences (M, N, m) of one method at one noise level."""

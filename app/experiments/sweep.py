@@ -34,10 +34,11 @@ import numpy as np
 from tqdm import tqdm
 
 from tpfc.app.domain.initial_guess import scenario_guess
-from tpfc.app.domain.methods import METHODS, find_method, make_policy
+from tpfc.app.domain.methods import METHODS, find_method, planned_policy
 from tpfc.app.domain.scenarios import load_scenario
+from tpfc.app.experiments.outcomes import Episodes
 from tpfc.app.experiments.runner import run_episodes
-from tpfc.app.experiments.store import EpisodeRow, NominalRow, Store, pack, stored_name
+from tpfc.app.experiments.store import NominalRow, Store, pack, stored_name
 from tpfc.app.plants.model import ModelPlant
 from tpfc.app.runtime.shutdown import SIGNALS, Interrupted
 from tpfc.controllers.policy import Policy
@@ -46,7 +47,7 @@ BATCH = 10  # episodes per unit for the vectorised methods (a method that solves
 NOISES = ("antithetic", "independent")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Unit:
     """One piece of work: a few episodes of one method at one noise level."""
 
@@ -85,6 +86,7 @@ def parse_grid(text: str) -> list[float]:
 
 def plan_units(
     store: Store,
+    *,
     scenario: str,
     name: str,
     methods: list[str],
@@ -101,7 +103,15 @@ def plan_units(
             todo = sorted(set(range(runs)) - store.done(name, stored_name(method, replan), eps, seed))
             size = 1 if find_method(method).solves_every_step else BATCH
             units += [
-                Unit(scenario, method, eps, seed, tuple(todo[i : i + size]), replan, antithetic)
+                Unit(
+                    scenario=scenario,
+                    method=method,
+                    eps=eps,
+                    seed=seed,
+                    episodes=tuple(todo[i : i + size]),
+                    replan=replan,
+                    antithetic=antithetic,
+                )
                 for i in range(0, len(todo), size)
             ]
     return units
@@ -118,18 +128,26 @@ def _policy(scenario: str, method: str, replan: bool) -> Policy:
     key = (scenario, method, replan)
     if key not in _POLICIES:
         sc = load_scenario(scenario)
-        policy = make_policy(sc, method, scenario_guess(sc), replan=replan)
-        policy.plan(sc.problem.x0)
+        policy = planned_policy(sc, method, scenario_guess(sc), replan=replan)
         _POLICIES[key] = policy
     return _POLICIES[key]
 
 
-Result = tuple[list[EpisodeRow], NominalRow, float]
+@dataclass(frozen=True, kw_only=True)
+class Result:
+    """A finished unit, for the parent to write: its episodes under the method's stored name, the
+    nominal they followed and the seconds the episodes took (not the one-off plan)."""
+
+    scenario: str
+    method: str
+    eps: float
+    episodes: Episodes
+    nominal: NominalRow
+    seconds: float
 
 
 def run_unit(unit: Unit) -> Result:
-    """Run one unit of episodes; the result rows, the nominal and the seconds the episodes took
-    (not the one-off plan) are written by the caller."""
+    """Run one unit of episodes."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sc = load_scenario(unit.scenario)
     with _UNIT_LOCK:
@@ -139,26 +157,18 @@ def run_unit(unit: Unit) -> Result:
         batch = run_episodes(sc.problem, policy, plant, unit.episodes)
         seconds = time.perf_counter() - start
     method = stored_name(unit.method, unit.replan)
-    rows = [
-        EpisodeRow(
-            sc.name,
-            method,
-            unit.eps,
-            unit.seed,
-            int(e),
-            float(batch.cost[i]) if np.isfinite(batch.cost[i]) else None,
-            bool(batch.collided[i]),
-            bool(batch.reached[i]),
-            bool(batch.diverged[i]),
-            int(batch.replans[i]),
-            pack(batch.x[i]),
-            pack(batch.u[i]),
-        )
-        for i, e in enumerate(unit.episodes)
-    ]
     nom = policy.nominal
-    plan_s = policy.stats().plan_time_s
-    return rows, NominalRow(sc.name, method, nom.cost, pack(nom.x), pack(nom.u), plan_s), seconds
+    nominal = NominalRow(
+        scenario=sc.name,
+        method=method,
+        cost=nom.cost,
+        x=pack(nom.x),
+        u=pack(nom.u),
+        plan_s=policy.stats().plan_time_s,
+    )
+    return Result(
+        scenario=sc.name, method=method, eps=unit.eps, episodes=batch, nominal=nominal, seconds=seconds
+    )
 
 
 @contextlib.contextmanager
@@ -203,6 +213,7 @@ def _cluster(units: list[Unit], address: str) -> Iterator[Result]:
 
 def sweep(
     scenario: str,
+    *,
     methods: list[str],
     grid: list[float],
     runs: int,
@@ -229,13 +240,31 @@ def sweep(
     store.claim(sc.name, scenario_digest(sc.path))
     store.claim_noise(noise)
     name = sc.name
-    units = plan_units(store, scenario, name, methods, grid, runs, seed, replan, antithetic)
+    units = plan_units(
+        store,
+        scenario=scenario,
+        name=name,
+        methods=methods,
+        grid=grid,
+        runs=runs,
+        seed=seed,
+        replan=replan,
+        antithetic=antithetic,
+    )
     total = sum(len(u.episodes) for u in units)
     source = _cluster(units, cluster) if cluster else _local(units, workers or os.cpu_count() or 1)
     with tqdm(total=total, desc=f"sweep {name}", unit="episode", disable=not progress or total == 0) as bar:
         if units:
-            for rows, nominal, seconds in source:
-                bar.update(store.add(rows, nominal, seconds))
+            for r in source:
+                added = store.add(
+                    r.episodes,
+                    scenario=r.scenario,
+                    method=r.method,
+                    eps=r.eps,
+                    nominal=r.nominal,
+                    seconds=r.seconds,
+                )
+                bar.update(added)
     return store
 
 

@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from tpfc.app.domain.scenarios import Scenario
-from tpfc.app.experiments.analysis import fingerprint, table
+from tpfc.app.experiments.analysis import Row, fingerprint, table
 from tpfc.app.experiments.query import EVERYTHING, Query, Selection
 from tpfc.app.experiments.separation import separations
 from tpfc.app.experiments.store import Store
@@ -36,20 +36,20 @@ def _save(fig: plt.Figure, out: Path, stem: str) -> list[Path]:
     return paths
 
 
-def _per_method(rows: list[dict]) -> dict[str, dict[str, np.ndarray]]:
+def _per_method(rows: list[Row]) -> dict[str, dict[str, np.ndarray]]:
     """method -> arrays over ε of the sweep table's statistics (from `analysis.table`)."""
     out: dict[str, dict[str, list]] = {}
     for r in rows:
-        d = out.setdefault(r["method"], {})
+        d, s = out.setdefault(r.method, {}), r.summary
         for key, value in (
-            ("eps", r["eps"]),
-            ("median", r["cost_median"]),
-            ("median_lo", r["cost_median_ci"][0]),
-            ("median_hi", r["cost_median_ci"][1]),
-            ("coll", r["collision_rate"]),
-            ("coll_lo", r["collision_rate_ci"][0]),
-            ("coll_hi", r["collision_rate_ci"][1]),
-            ("replans", r["replans_mean"]),
+            ("eps", r.eps),
+            ("median", s.cost_median),
+            ("median_lo", s.cost_median_ci[0]),
+            ("median_hi", s.cost_median_ci[1]),
+            ("coll", s.collision_rate),
+            ("coll_lo", s.collision_rate_ci[0]),
+            ("coll_hi", s.collision_rate_ci[1]),
+            ("replans", s.replans_mean),
         ):
             d.setdefault(key, []).append(value)
     return {m: {k: np.asarray(v, dtype=float) for k, v in d.items()} for m, d in out.items()}
@@ -65,6 +65,7 @@ def write_figures(
     store: Store,
     sc: Scenario,
     out: Path,
+    *,
     methods: list[str] | None = None,
     selection: Selection = EVERYTHING,
 ) -> list[Path]:

@@ -58,7 +58,7 @@ class FilmedPlant:
 
     def __init__(self, inner: BatchPlant, physics: PhysicsPlant, video: VideoWriter) -> None:
         self.inner, self.physics, self.video = inner, physics, video
-        self.name = inner.name
+        self.name, self.seed = inner.name, inner.seed
         self._camera: FollowCamera | None = None
 
     def _film(self) -> None:

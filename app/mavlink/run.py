@@ -81,10 +81,24 @@ def run_linked_episode(
         raise LinkedRunError(f"the episode ended early ({v['end']}) at step {v['steps']}; see {out}")
     X, U = np.array(v["x"], dtype=float)[None], np.array(v["u"], dtype=float)[None]
     collided = np.array([v["collision_step"] is not None])
-    batch = evaluate(sc.problem, X, U, collided, np.array([c["replans"]]), [0], float(c["online_s"]))
+    replans = np.array([c["replans"]])
+    batch = evaluate(
+        sc.problem, X, U, keys=[(seed, 0)], collided=collided, replans=replans, online_s=float(c["online_s"])
+    )
     nominal = NominalPath(np.array(c["nominal_x"]), np.array(c["nominal_u"]), float(c["nominal_cost"]))
     stats = LinkStats(v["latency_median_s"], v["latency_p99_s"], v["dropped"], v["lockstep"])
-    return EpisodeRun(sc, method, "physics", "mavlink", eps, seed, batch, nominal, wall, stats)
+    return EpisodeRun(
+        scenario=sc,
+        method=method,
+        plant="physics",
+        link="mavlink",
+        eps=eps,
+        seed=seed,
+        episode=batch,
+        nominal=nominal,
+        wall_time_s=wall,
+        link_stats=stats,
+    )
 
 
 def _new_record(out: Path, stem: str, before: set[Path]) -> Path:
