@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.conftest import planned, scenario
-from tests.test_gains import linear_quadratic_problem
+from tests.helpers import linear_quadratic_problem, planned, scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.gains import GainComputer
@@ -63,11 +62,11 @@ def test_ilqg_on_car_paper_converges_to_ipopts_optimum_from_the_same_guess() -> 
 
 def test_box_qp_solves_a_bound_constrained_quadratic() -> None:
     H, g = np.array([[2.0, 0.5], [0.5, 1.0]]), np.array([-4.0, 1.0])
-    x, free = box_qp(H, g, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), np.zeros(2))
+    x, free = box_qp(H, g, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), x0=np.zeros(2))
     # unconstrained optimum (2.43, -2.21) is outside: both bounds bind, x = (1, -1)
     np.testing.assert_allclose(x, [1.0, -1.0])
     assert not free.any()
-    x, free = box_qp(H, np.array([-1.0, 0.0]), -np.ones(2) * 5, np.ones(2) * 5, np.zeros(2))
+    x, free = box_qp(H, np.array([-1.0, 0.0]), -np.ones(2) * 5, np.ones(2) * 5, x0=np.zeros(2))
     np.testing.assert_allclose(x, np.linalg.solve(H, [1.0, 0.0]), atol=1e-10)
     assert free.all()
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.conftest import planned, scenario
+from tests.helpers import planned, scenario
 from tpfc.controllers.planner import Planner
 
 DATA = Path(__file__).parent / "data"

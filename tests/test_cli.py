@@ -8,14 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import subprocess
-import sys
-
-
-def tpfc(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpfc.app.cli", *args], capture_output=True, text=True, timeout=600
-    )
+from tests.helpers import tpfc
 
 
 def test_scenarios_lists_every_bundled_scenario() -> None:

@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tests.conftest import scenario
+from tests.helpers import scenario
 from tpfc.app.domain.scenarios import bundled_names
 from tpfc.controllers.batched import (
     EXPRESSIONS,

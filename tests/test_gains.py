@@ -3,22 +3,19 @@ every planner backend; where the paper's gains are ill-posed; plans the gains re
 
 from __future__ import annotations
 
+import copy
 import functools
 
-import casadi as ca
 import numpy as np
 import pytest
 
-from tests.conftest import planned, scenario
+from tests.helpers import linear_quadratic_problem, planned, scenario
 from tpfc.app.domain.initial_guess import scenario_guess
-from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import with_solver
 from tpfc.controllers.backends import DEFAULT_SOLVER, SOLVERS, find_solver
-from tpfc.controllers.costs import Cost
-from tpfc.controllers.gains import GainComputer, NotOptimalError
-from tpfc.controllers.models import make_model
+from tpfc.controllers.gains import GainComputer, NotOptimalError, predicted_change
 from tpfc.controllers.planner import Planner
-from tpfc.controllers.problem import Problem
 from tpfc.controllers.replanning import Replanning
 from tpfc.controllers.tpfc import TPFC
 
@@ -27,15 +24,18 @@ TIGHT = 1e-11
 
 
 @functools.cache
+def _planned_by(name: str, method: str, solver: str) -> Replanning:
+    sc = with_solver(scenario(name), solver)
+    policy = planned_policy(sc, method, scenario_guess(sc))
+    assert isinstance(policy, Replanning)
+    return policy
+
+
 def planned_by(name: str, method: str, solver: str) -> Replanning:
-    """`planned`, on another backend than the scenario's (shared: tests must not mutate it)."""
+    """`planned`, on another backend than the scenario's: a copy per call, as `planned` gives."""
     if solver == DEFAULT_SOLVER:
         return planned(name, method)
-    sc = with_solver(scenario(name), solver)
-    policy = make_policy(sc, method, scenario_guess(sc))
-    assert isinstance(policy, Replanning)
-    policy.plan(sc.problem.x0)
-    return policy
+    return copy.copy(_planned_by(name, method, solver))
 
 
 def policy_jacobian(planner: Planner, policy: Replanning, t: int) -> np.ndarray:
@@ -89,6 +89,22 @@ def test_co_state_g0_equals_the_nlp_dynamics_multiplier(name: str, solver: str) 
     np.testing.assert_allclose(policy.gains.G[0], -policy.nominal.initial_multiplier, rtol=1e-5, atol=1e-6)
 
 
+def test_the_replanning_rules_prediction_of_the_cost_to_go_is_exact_to_second_order() -> None:
+    """J̄_t + G_t δx + ½ δxᵀ P_t δx against the re-solved tail problem's optimal cost from x̄_t + δx:
+    its error shrinks with the cube of δx, the first-order prediction's with the square."""
+    policy = planned("quadrotor", "tpfc-active")
+    nom, g, t = policy.nominal, policy.gains, 30
+    direction = np.random.default_rng(0).standard_normal(nom.x.shape[1])
+    errors = []
+    for h in (0.1, 0.01):
+        dx = h * direction
+        exact = policy.planner.solve(nom.x[t] + dx, t0=t, warm=nom).cost - g.cost_to_go[t]
+        second = predicted_change(g.G[t], 0.5 * g.P[t], dx[None])[0]
+        errors.append([abs(exact - second), abs(exact - g.G[t] @ dx)])
+    shrink = np.array(errors[0]) / np.array(errors[1])
+    assert shrink[0] > 500 and 50 < shrink[1] < 200
+
+
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_active_bounds_are_those_with_a_dominant_multiplier_of_the_right_sign(solver: str) -> None:
     """On car-paper every control the gains hold at a bound has its multiplier pushing outwards
@@ -107,30 +123,6 @@ def test_every_backend_gives_the_same_gains_at_the_same_optimum() -> None:
         other = planned_by("quadrotor", "tpfc-active", solver)
         assert abs(other.nominal.cost - reference.nominal.cost) <= 1e-6 * reference.nominal.cost
         np.testing.assert_allclose(other.gains.K, reference.gains.K, rtol=1e-4, atol=1e-4)
-
-
-def linear_quadratic_problem() -> Problem:
-    """A planar double integrator: F is linear, the cost quadratic, no bound ever active."""
-    dt = 0.1
-    Ac = np.block([[np.zeros((2, 2)), np.eye(2)], [np.zeros((2, 2)), -0.3 * np.eye(2)]])
-    Bc = np.vstack([np.zeros((2, 2)), np.eye(2)])
-    model = make_model(
-        "double-integrator",
-        ("px", "py", "vx", "vy"),
-        ("ax", "ay"),
-        dt,
-        lambda x: ca.mtimes(ca.DM(Ac), x),
-        lambda x: ca.DM(Bc),
-        {"body": lambda x: x[0:2]},
-    )
-    cost = Cost(
-        np.array([1.0, -2.0, 0, 0]),
-        np.diag([3.0, 1.0, 0.5, 0.2]),
-        np.diag([0.4, 0.7]),
-        np.diag([50.0, 40.0, 5.0, 5.0]),
-        (),
-    )
-    return Problem(model, cost, 40, np.array([0.0, 0.0, 0.5, 0.0]), np.full(2, -1e3), np.full(2, 1e3), 0.1)
 
 
 @pytest.mark.parametrize("solver", SOLVERS)

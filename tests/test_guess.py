@@ -3,6 +3,7 @@ is bounded, and when nothing is found the error names every strategy tried."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -115,7 +116,7 @@ def test_a_boxed_in_start_fails_clearly_within_the_searchs_budget(tmp_path: Path
         assert tried in msg, msg
     assert "RRT (forward and reversing, seed 1)" in msg and "40 nodes and 200 samples" in msg, msg
     pb = sc.problem
-    counting = Counting(pb.model, pb.cost, pb.N, pb.x0, pb.u_lower, pb.u_upper, pb.goal_tolerance)
+    counting = Counting(**{f.name: getattr(pb, f.name) for f in dataclasses.fields(pb)})
     with pytest.raises(GuessError):
         kinodynamic_rrt(counting, reverse=True, max_nodes=40)
     assert Counting.steps <= SAMPLES_PER_NODE * 40 * STEPS_PER_EDGE

@@ -5,10 +5,10 @@ from __future__ import annotations
 import gymnasium
 import numpy as np
 import pytest
-from conftest import planned, python
 from gymnasium.utils.env_checker import check_env
 
 import tpfc  # noqa: F401 - registers the ids
+from tests.helpers import planned, python
 
 
 def test_make_without_importing_the_project_passes_the_checker(tmp_path) -> None:

@@ -9,7 +9,8 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import python
+
+from tests.helpers import python
 
 ROOT = Path(__file__).resolve().parents[1]
 TOP = ("app", "controllers", "physics", "assets")

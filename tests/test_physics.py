@@ -9,7 +9,7 @@ import numpy as np
 import pybullet
 import pytest
 
-from tests.conftest import planned, scenario
+from tests.helpers import planned, scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.physics import SinglePhysics, physics_specs, urdf_path
 from tpfc.controllers.models import QUADROTOR_DEFAULTS

@@ -8,7 +8,7 @@ import functools
 import numpy as np
 import pytest
 
-from tests.conftest import planned, scenario
+from tests.helpers import planned, scenario
 from tpfc.app.domain.scenarios import ScenarioError, bundled_names, with_solver
 from tpfc.controllers.backends import SOLVERS, find_solver
 from tpfc.controllers.planner import ACCEPTED, Plan, Planner, PlanningError

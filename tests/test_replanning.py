@@ -9,7 +9,7 @@ import functools
 import numpy as np
 import pytest
 
-from tests.conftest import planned
+from tests.helpers import planned, scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.warmstart import FirstOrderStart
@@ -18,16 +18,23 @@ from tpfc.controllers.warmstart import FirstOrderStart
 @functools.cache
 def drifted(method: str, eps: float = 0.05) -> np.ndarray:
     """Episode 0 of the noisy model (N+1, n) under a policy that never replans."""
-    policy = planned("car-paper", method)
-    keep, policy.rule = policy.rule, dataclasses.replace(policy.rule, threshold=0.0)
-    try:
-        return run_episodes(policy.problem, policy, ModelPlant(policy.problem, eps, 0), [0]).x[0]
-    finally:
-        policy.rule = keep
+    policy = planned("car-paper", method)  # a copy of its own: its rule is this test's to set
+    policy.rule = dataclasses.replace(policy.rule, threshold=0.0)
+    return run_episodes(policy.problem, policy, ModelPlant(policy.problem, eps, 0), [0]).x[0]
 
 
 def drifted_state(method: str, t: int) -> np.ndarray:
     return drifted(method)[t]
+
+
+def test_a_planned_policy_is_each_tests_own() -> None:
+    """A rule set on one copy (as `drifted` sets it) leaves the next copy with the scenario's
+    rule, on the same nominal and compiled planner."""
+    mine = planned("car-paper", "tpfc-active")
+    mine.rule = dataclasses.replace(mine.rule, threshold=0.0)
+    other = planned("car-paper", "tpfc-active")
+    assert other.rule.threshold == scenario("car-paper").spec.replan.threshold > 0
+    assert other.nominal is mine.nominal and other.planner is mine.planner
 
 
 def test_the_prediction_is_the_new_optimum_to_first_order() -> None:
@@ -39,7 +46,8 @@ def test_the_prediction_is_the_new_optimum_to_first_order() -> None:
     errors = []
     for scale in (0.1, 0.01):
         x = nom.x[t] + scale * np.array([0.02, -0.02, 0.01, 0.01])
-        exact, predicted = policy.planner.solve(x, t0=t, warm=nom), start.predict(nom, g.K, g.G, g.P, x, t)
+        exact = policy.planner.solve(x, t0=t, warm=nom)
+        predicted = start.predict(nom, x, t, K=g.K, G=g.G, P=g.P)
         errors.append(
             [np.abs(w.u[t:] - exact.u[t:]).max() for w in (predicted, nom)]
             + [np.abs(w.lam_g[tail] - exact.lam_g[tail]).max() for w in (predicted, nom)]
@@ -57,7 +65,7 @@ def test_replans_from_the_prediction_reach_the_same_optima_in_fewer_iterations()
     for t in (40, 80, 120, 160):
         x = drifted_state("tpfc-active", t)
         from_nominal = policy.planner.solve(x, t0=t, warm=nom)
-        from_prediction = policy.planner.solve(x, t0=t, warm=start.predict(nom, g.K, g.G, g.P, x, t))
+        from_prediction = policy.planner.solve(x, t0=t, warm=start.predict(nom, x, t, K=g.K, G=g.G, P=g.P))
         assert from_prediction.cost == pytest.approx(from_nominal.cost, rel=1e-8)
         iterations += (from_prediction.iterations, from_nominal.iterations)
     assert iterations[0] < iterations[1]

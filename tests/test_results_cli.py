@@ -9,8 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_cli import tpfc
-from tests.test_statistics import strict_load
+from tests.helpers import strict_load, tpfc
 
 
 def command(line: str, *paths: str) -> subprocess.CompletedProcess[str]:

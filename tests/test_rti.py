@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.conftest import planned, scenario
+from tests.helpers import planned, scenario
 from tpfc.app.domain.methods import find_method
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant

@@ -10,7 +10,14 @@ import pytest
 import tomli_w
 import trimesh
 
-from tpfc.app.domain.scenarios import ScenarioError, bundled_dir, bundled_names, load_scenario
+from tpfc.app.domain.scenarios import (
+    ScenarioError,
+    bundled_dir,
+    bundled_names,
+    load_scenario,
+    with_overrides,
+    with_solver,
+)
 
 # The authors' car-world polygons, transcribed here on their own: the reference the generated
 # meshes are checked against, so not imported from assets/meshes/generate.py, which it checks.
@@ -170,3 +177,53 @@ def test_bad_points_name_their_field(broken, point: dict, field: str, expected: 
     with pytest.raises(ScenarioError) as info:
         load_scenario(str(path))
     assert field in str(info.value) and expected in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("update", "field", "expected"),
+    [
+        # a mission's waypoint (mavlink.vehicle.mission): the goal alone
+        ({"goal": np.array([0.8, 1.3, 0.0, 0.0])}, "problem.goal", "inside an obstacle"),
+        ({"goal": np.array([5.0, 5.0])}, "problem.goal", "expected 4 values"),
+        # an episode's configuration (mavlink.vehicle.core): the goal and the control bounds
+        (
+            {"goal": np.array([5.0, 5.0, 0, 0]), "u_lower": np.array([1.0, -1.3]), "u_upper": np.ones(2)},
+            "problem.u_lower",
+            "below u_upper",
+        ),
+        # the companion's plan (mavlink.companion.episodes): goal, bounds and the replan threshold
+        (
+            {"goal": np.array([5.0, 5.0, 0, 0]), "u_lower": np.array([-0.7, -1.3]), "replan_threshold": -5.0},
+            "replan.threshold",
+            "greater than 0",
+        ),
+        ({"replan_threshold": 500.0}, "replan.threshold", "500 outside (0, 100]"),
+    ],
+)
+def test_overrides_are_validated_as_a_file_is(update: dict, field: str, expected: str) -> None:
+    sc = load_scenario("car-paper")
+    with pytest.raises(ScenarioError) as info:
+        with_overrides(sc, **update)
+    msg = str(info.value)
+    assert str(sc.path) in msg and field in msg and expected in msg, msg
+
+
+def test_overrides_change_what_they_name_and_nothing_else() -> None:
+    sc = load_scenario("car-paper")
+    goal, lo, hi = sc.problem.cost.goal + 0.1, np.array([-0.5, -1.0]), np.array([0.6, 1.1])
+    out = with_overrides(sc, goal=goal, u_lower=lo, u_upper=hi, replan_threshold=0.25)
+    pb = out.problem
+    np.testing.assert_array_equal(pb.cost.goal, goal)
+    np.testing.assert_array_equal(pb.u_lower, lo)
+    np.testing.assert_array_equal(pb.u_upper, hi)
+    assert out.spec.replan.threshold == 0.25 and out.spec.replan.min_interval == sc.spec.replan.min_interval
+    rest = {"problem", "replan"}
+    assert out.spec.model_dump(exclude=rest) == sc.spec.model_dump(exclude=rest)
+    assert out.spec.problem.x0 == sc.spec.problem.x0 and sc.spec.replan.threshold != 0.25  # sc is as it was
+
+
+def test_another_solver_shares_the_problem_built_already() -> None:
+    sc = load_scenario("quadrotor")
+    other = with_solver(sc, "ipopt")
+    assert other.spec.solver.name == "ipopt" and other.problem is sc.problem
+    assert other.spec.model_dump(exclude={"solver"}) == sc.spec.model_dump(exclude={"solver"})
