@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from tpfc.app.domain.initial_guess import scenario_guess
-from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant
@@ -31,10 +31,8 @@ Start = tuple[np.ndarray, int, Plan]  # measured state, replanning time, warm st
 def recorded_starts(scenario: str, method: str, runs: int, eps: float) -> tuple[Replanning, list[Start]]:
     """The planned policy and the warm starts of its replans in one batch."""
     sc = load_scenario(scenario)
-    policy = make_policy(sc, method, scenario_guess(sc))
+    policy = planned_policy(sc, method, scenario_guess(sc))
     assert isinstance(policy, Replanning)
-    policy.build()
-    policy.plan(sc.problem.x0)
     starts: list[Start] = []
     solve = policy.planner.solve
 
