@@ -2,8 +2,18 @@
 
 This folder installs as the `tpfc` package (pyproject.toml maps it); `tpfc.app`,
 `tpfc.controllers`, `tpfc.physics` and `tpfc.assets` are its sub-packages. The names below are
-the notebook API of `tpfc.app.api` (see the README). They load on first use, so that
-`tpfc control`, which imports this package first, prints its port before any solver loads.
+the notebook API of `tpfc.app.api` (docs/api.md) and `tpfc.app.domain.scenarios`. They load on
+first use, so that `tpfc control`, which imports this package first, prints its port before any
+solver loads. Importing the package registers the Gymnasium ids `tpfc/Car-v0`,
+`tpfc/Trailers-v0` and `tpfc/Quadrotor-v0`.
+
+Example:
+    ```python
+    import tpfc
+
+    nominal = tpfc.plan("car", variant="active-set")
+    run = tpfc.run_physics("car", "tpfc-active", eps=0.1)
+    ```
 """
 
 from __future__ import annotations

@@ -1,10 +1,14 @@
 """The notebook API, re-exported as `tpfc.*`: the same code paths as `tpfc plan`, `mc` and `run`.
 
-import tpfc
-sc = tpfc.load_scenario("car")                      # a bundled name or a TOML path
-nominal = tpfc.plan(sc)                             # the NLP nominal and the decoupled gains
-mc = tpfc.monte_carlo(sc, "tpfc-active", eps=0.05, runs=100)
-run = tpfc.run_physics(sc, "tpfc-active", eps=0.1)  # one PyBullet episode in this process
+Example:
+    ```python
+    import tpfc
+
+    sc = tpfc.load_scenario("car")  # a bundled name or a TOML path
+    nominal = tpfc.plan(sc)  # the NLP nominal and the decoupled gains
+    mc = tpfc.monte_carlo(sc, "tpfc-active", eps=0.05, runs=100)
+    run = tpfc.run_physics(sc, "tpfc-active", eps=0.1)  # one PyBullet episode in this process
+    ```
 """
 
 from __future__ import annotations
@@ -30,7 +34,20 @@ from tpfc.controllers.policy import BatchPlant
 
 @dataclass(frozen=True, kw_only=True)
 class Nominal:
-    """A scenario's planned nominal and its feedback gains, with what each step cost."""
+    """A scenario's planned nominal and its feedback gains, with what each step cost.
+
+    Attributes:
+        scenario: The scenario planned.
+        guess: The initial guess the solver started from, with its label and the time it took.
+        plan: The optimal open-loop nominal: states `x` (N+1, n), controls `u` (N, m), its cost,
+            the solver's status, iterations and time.
+        gains: The feedback about it in the variant asked for: `K` (N, m, n), the cost-to-go's
+            gradient `G` and Hessian `P`, and where S_t is indefinite.
+        gain_time_s: Wall time of the gains' backward recursion.
+        indefinite_nodes: For each gain variant (`paper`, `active-set`), the nodes where the S_t it
+            inverts is not positive definite (K_t is a saddle point there).
+        solver: The `--solver` name (`plan.solver` is the backend that solved the nominal).
+    """
 
     scenario: Scenario
     guess: Guess
@@ -42,14 +59,31 @@ class Nominal:
 
     @property
     def reaches_goal(self) -> bool:
-        """Whether the nominal ends within the goal tolerance: Ipopt can succeed and still stop
-        short of the goal when the horizon is too short for the manoeuvre (then report it)."""
+        """Whether the nominal ends within the goal tolerance.
+
+        A solver can succeed and still stop short of the goal when the horizon is too short for
+        the manoeuvre; then every closed-loop episode misses too, which is worth reporting.
+        """
         return reaches_goal(self.scenario.problem, self.plan.x)
 
 
 @dataclass(frozen=True, kw_only=True)
 class MonteCarlo:
-    """Episodes of one method on the noisy model, with the `mc` summary (docs/commands.md)."""
+    """Episodes of one method on the noisy model, with the `mc` summary (docs/commands.md).
+
+    Attributes:
+        scenario: The scenario's name.
+        method: The method run.
+        eps: The noise level ε.
+        seed: The seed: episode k draws its noise from the stream (seed, k).
+        replan: Whether T-PFC and T-LQR were allowed to replan.
+        summary: The robust statistics of the batch: median cost with its bootstrap interval,
+            means, rates with Wilson intervals (`summary.cost_median`, `summary.goal_rate`, …).
+        episodes: Every episode's trajectory, applied controls, cost and outcome.
+        nominal: The nominal the policy planned first.
+        nominal_reaches_goal: Whether that nominal ends within the goal tolerance.
+        wall_time_s: Wall time of planning and the whole batch.
+    """
 
     scenario: str
     method: str
@@ -63,7 +97,7 @@ class MonteCarlo:
     wall_time_s: float
 
     def to_json(self) -> dict[str, object]:
-        """The `mc` JSON."""
+        """The `mc` JSON: the summary's keys and values, as `tpfc mc --json` writes them."""
         out: dict[str, object] = {
             "scenario": self.scenario,
             "seed": self.seed,
@@ -85,8 +119,28 @@ def _scenario(scenario: Scenario | str) -> Scenario:
 
 
 def plan(scenario: Scenario | str, variant: Variant = "paper", solver: str | None = None) -> Nominal:
-    """The nominal from the scenario's guess and its gains (`paper` or `active-set`), solved by
-    `solver` (default: the scenario's `[solver]`); both variants' indefinite nodes are reported."""
+    """Plan a scenario's nominal from its initial guess, and the feedback gains about it.
+
+    What `tpfc plan` does: the cost-field guess, the NLP solve, then the paper's backward recursion
+    for the gains. Both gain variants are computed so that their indefinite nodes can be
+    reported, whichever is returned.
+
+    Args:
+        scenario: A `Scenario`, a bundled scenario's name or the path to a TOML file.
+        variant: `paper` (the paper's gains, fed back through every control) or `active-set`
+            (only through the controls whose bound is not active on the nominal).
+        solver: The NLP backend (`ipopt`, `fatrop`, `fatrop+ipopt`); default the scenario's
+            `[solver]`.
+
+    Returns:
+        The nominal, its gains and what each step took.
+
+    Raises:
+        ScenarioError: The scenario cannot be loaded or is invalid (a `ValueError`).
+        GuessError: No initial guess was found (a `RuntimeError` naming every strategy tried).
+        PlanningError: The solver failed, or stopped short of an optimum, about which no gains
+            are computed (a `RuntimeError` with the solver's status).
+    """
     sc = _scenario(scenario)
     guess = scenario_guess(sc)
     planner = Planner(sc.problem, solver or sc.spec.solver.name)
@@ -118,8 +172,30 @@ def monte_carlo(
     progress: bool = False,
     replan: bool = True,
 ) -> MonteCarlo:
-    """`runs` episodes of `method` at noise ε on the model, all methods on the same draws per seed;
-    `replan=False` keeps T-PFC and T-LQR on their own nominal (`methods.make_policy`)."""
+    """Run a batch of closed-loop episodes of one method on the noisy model (`tpfc mc`).
+
+    The model plant adds process noise ε √dt ω_t to each step. Every method draws the same noise
+    for a seed, episode by episode, so two methods' batches are paired.
+
+    Args:
+        scenario: A `Scenario`, a bundled scenario's name or the path to a TOML file.
+        method: A method name: `tpfc`, `tpfc-active`, `tlqr`, `ilqg`, `nmpc`, `nmpc-primal` or
+            `nmpc-rti`.
+        eps: The noise level ε (0 for none).
+        runs: The number of episodes.
+        seed: The noise's seed: episode k draws from the stream (seed, k).
+        progress: Show a progress bar.
+        replan: `False` keeps T-PFC and T-LQR on their own nominal (the closed loop the theory
+            speaks of); iLQG and NMPC are the same either way.
+
+    Returns:
+        The batch and its summary statistics.
+
+    Raises:
+        ValueError: An unknown method or scenario, or a negative ε.
+        GuessError: No initial guess was found.
+        PlanningError: The nominal could not be planned.
+    """
     sc = _scenario(scenario)
     start = time.perf_counter()
     policy = planned_policy(sc, method, scenario_guess(sc), replan=replan)
@@ -150,8 +226,27 @@ def run_episode(
     progress: bool = False,
     video: Path | None = None,
 ) -> EpisodeRun:
-    """One closed-loop episode in this process, on the PyBullet world (`physics`) or the model;
-    with `video` (.mp4 or .gif) the physics episode is filmed, one frame per control period."""
+    """Run one closed-loop episode in this process (`tpfc run --link none`).
+
+    Args:
+        scenario: A `Scenario`, a bundled scenario's name or the path to a TOML file.
+        method: A method name (default `tpfc-active`).
+        plant: `physics` (the scenario's PyBullet world, with actuator noise ε·σ) or `model`
+            (the planning model, with process noise ε √dt ω).
+        eps: The noise level ε.
+        seed: The noise's seed.
+        progress: Show a progress bar.
+        video: Film the physics episode to this .mp4 or .gif, one frame per control period.
+
+    Returns:
+        The episode, the nominal it tracked and its wall time; `to_json()` is `tpfc run`'s
+        summary.
+
+    Raises:
+        ValueError: An unknown plant, method or scenario, or a video asked of the model plant.
+        GuessError: No initial guess was found.
+        PlanningError: The nominal could not be planned.
+    """
     sc = _scenario(scenario)
     if plant not in PLANTS:
         raise ValueError(f"plant: expected one of {', '.join(PLANTS)}, got {plant!r}")
@@ -188,5 +283,15 @@ def run_episode(
 def run_physics(
     scenario: Scenario | str, method: str = "tpfc-active", eps: float = 0.0, seed: int = 0
 ) -> EpisodeRun:
-    """One PyBullet episode of `method` with actuator noise ε (what `tpfc run --link none` does)."""
+    """Run one PyBullet episode: `run_episode` on the physics plant.
+
+    Args:
+        scenario: A `Scenario`, a bundled scenario's name or the path to a TOML file.
+        method: A method name (default `tpfc-active`).
+        eps: The actuator noise level ε.
+        seed: The noise's seed.
+
+    Returns:
+        The episode, as `run_episode` returns it.
+    """
     return run_episode(scenario, method, plant="physics", eps=eps, seed=seed)

@@ -4,6 +4,7 @@ option and scenario section, its worked examples run, and the README is a short 
 from __future__ import annotations
 
 import argparse
+import inspect
 import os
 import re
 import shutil
@@ -16,6 +17,7 @@ import pytest
 import tpfc
 from tpfc.app.cli import build_parser, reference
 from tpfc.app.domain import schema_doc
+from tpfc.app.domain.scenario_file import GuessSection, ScenarioFile
 from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.domain.vehicles import VehicleKind
 from tpfc.app.graphics.plots import control_label
@@ -79,7 +81,7 @@ def test_scenario_page_lists_every_section_and_key_of_the_schema() -> None:
     assert schema_doc.MARKER not in page and schema_doc.MODELS_MARKER not in page
     headings = re.split(r"^### (.+)$", page, flags=re.M)
     tables = dict(zip(headings[1::2], headings[2::2], strict=True))
-    for name, field in schema_doc.ScenarioFile.model_fields.items():
+    for name, field in ScenarioFile.model_fields.items():
         section = schema_doc._section_model(field.annotation)
         if section is None:
             assert f"| `{name}` |" in tables["Top-level keys"]
@@ -95,14 +97,21 @@ def test_scenario_page_lists_every_section_and_key_of_the_schema() -> None:
 
 def test_schema_renderer_refuses_a_key_without_a_meaning(monkeypatch: pytest.MonkeyPatch) -> None:
     original = dict(schema_doc.MEANINGS)
-    meanings = dict(original)
-    del meanings["guess.cells"]
-    monkeypatch.setattr(schema_doc, "MEANINGS", meanings)
-    with pytest.raises(ValueError, match=r"'guess\.cells' has no meaning"):
+    monkeypatch.setattr(schema_doc, "MEANINGS", {k: v for k, v in original.items() if k != "problem.x0"})
+    with pytest.raises(ValueError, match=r"'problem\.x0' has no meaning"):  # nor a comment in the schema
         schema_doc.render_schema()
     monkeypatch.setattr(schema_doc, "MEANINGS", original | {"guess.colour": "none such"})
     with pytest.raises(ValueError, match=r"guess\.colour"):
         schema_doc.render_schema()
+
+
+def test_schema_renderer_takes_an_unlisted_key_from_its_comment(monkeypatch: pytest.MonkeyPatch) -> None:
+    source = inspect.getsource(GuessSection)
+    (line,) = (line for line in source.splitlines() if line.strip().startswith("cells:"))
+    comment = line.split("#", 1)[1].strip()
+    meanings = {k: v for k, v in schema_doc.MEANINGS.items() if k != "guess.cells"}
+    monkeypatch.setattr(schema_doc, "MEANINGS", meanings)
+    assert f"| `cells` | integer, ≥ 20, ≤ 1000 | `100` | {comment} |" in schema_doc.render_schema()
 
 
 def test_worked_scenario_example_loads_and_plans(tmp_path: Path) -> None:

@@ -114,7 +114,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--method",
         choices=METHODS,
         default="tpfc-active",
-        help="default tpfc-active: the paper's gains ignore saturated controls (README)",
+        help="default tpfc-active: the paper's gains ignore saturated controls (docs/concepts.md)",
     )
     s.add_argument("--eps", type=float, default=0.0)
     s.add_argument("--seed", type=int, default=0)

@@ -221,7 +221,19 @@ def bundled_names() -> list[str]:
 
 
 def load_scenario(name_or_path: str) -> Scenario:
-    """Load a bundled scenario by name or any TOML file by path, and validate it fully."""
+    """Load a bundled scenario by name or any TOML file by path, and validate it fully.
+
+    Args:
+        name_or_path: A bundled scenario's name (`tpfc scenarios` lists them) or the path to a
+            TOML file; mesh paths inside it are relative to the file.
+
+    Returns:
+        The validated scenario; its `problem` (the model, cost and bounds) is built when first used.
+
+    Raises:
+        ScenarioError: An unknown name, a missing file, invalid TOML, or a field that fails the
+            schema — the message names the file and the field (a `ValueError`).
+    """
     path = Path(name_or_path)
     if not path.suffix:
         path = bundled_dir() / f"{name_or_path}.toml"

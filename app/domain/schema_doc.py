@@ -2,23 +2,27 @@
 
 Sections, keys, types, constraints and defaults come from `ScenarioFile` and its section models;
 the models' states, controls, points and parameters from the vehicle kinds' builders. Only the
-sentence saying what a key means is written here, and the renderer refuses a key without one and a
-meaning for a key the schema no longer has, so the documentation site's build (docs/hooks.py)
-fails instead of drifting when the format changes.
+sentence saying what a key means is written here — or, for a key not listed here, taken from the
+comment after its field in the schema — and the renderer refuses a key with neither and a meaning
+for a key the schema no longer has, so the documentation site's build (docs/hooks.py) fails
+instead of drifting when the format changes.
 """
 
 from __future__ import annotations
 
+import inspect
+import re
 import types
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, Union, get_args, get_origin
+from typing import Annotated, Any, Union, get_args, get_origin
 
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from tpfc.app.domain.limits import LIMITS
-from tpfc.app.domain.scenarios import ScenarioFile
+from tpfc.app.domain.scenario_file import ScenarioFile
 from tpfc.app.domain.vehicles import MODELS, VehicleKind
 from tpfc.controllers.backends import SOLVERS
 
@@ -93,6 +97,8 @@ MEANINGS = {
     "guess.max_nodes": "the fallback RRT's node budget (five draws per node)",
     "guess.reverse": "let the RRT reverse from its first try (otherwise only once forward fails)",
     "solver.name": f"one of {', '.join(f'`{s}`' for s in SOLVERS)}",
+    "solver.tol": "the tolerance of every NLP solve (nominal, replans, NMPC's steps); unset: the "
+    "planner's 1e-8 (`tpfc sweep --tol` sets it for a sweep)",
 }
 
 
@@ -121,6 +127,8 @@ def _type_name(annotation: Any) -> str:
     if annotation is None or annotation is type(None):
         return "none"
     origin, args = get_origin(annotation), get_args(annotation)
+    if origin is Annotated:  # a constrained type inside an optional one, e.g. `Positive | None`
+        return _type_name(args[0]) + _constraints(args[1:])
     if origin in (Union, types.UnionType):
         names = [_type_name(a) for a in args if a is not type(None)]
         if names == ["array of floats", "matrix of floats"]:
@@ -136,10 +144,12 @@ def _type_name(annotation: Any) -> str:
     return {float: "float", int: "integer", str: "string", bool: "boolean"}.get(annotation, str(annotation))
 
 
-def _constraints(field: FieldInfo) -> str:
+def _constraints(metadata: Iterable[Any]) -> str:
+    """`, > 0, ≤ 1000` for the bounds among a type's metadata (pydantic's FieldInfo holds them)."""
     signs = {Gt: ("gt", ">"), Ge: ("ge", "≥"), Lt: ("lt", "<"), Le: ("le", "≤")}
     out = []
-    for item in field.metadata:
+    items = [m for entry in metadata for m in (entry.metadata if isinstance(entry, FieldInfo) else [entry])]
+    for item in items:
         for kind, (attr, sign) in signs.items():
             if isinstance(item, kind):
                 out.append(f"{sign} {getattr(item, attr)}")
@@ -172,15 +182,30 @@ def _section_model(annotation: Any) -> tuple[type[BaseModel], bool] | None:
     return None
 
 
-def _meaning(key: str) -> str:
-    if key not in MEANINGS:
-        raise ValueError(f"scenario key {key!r} has no meaning in tpfc.app.domain.schema_doc.MEANINGS")
-    return MEANINGS[key]
+_FIELD_COMMENT = re.compile(r"^\s+(?P<name>\w+)\s*:[^#]*#\s*(?P<comment>.+?)\s*$")
 
 
-def _key(prefix: str, name: str, field: FieldInfo) -> KeyDoc:
-    typ = _type_name(field.annotation) + _constraints(field)
-    return KeyDoc(name, typ, _default(field), _meaning(prefix + name))
+def _field_comments(model: type[BaseModel]) -> dict[str, str]:
+    """The comment after each field of a section model's source, by field name."""
+    lines, _ = inspect.getsourcelines(model)
+    return {m["name"]: m["comment"] for line in lines if (m := _FIELD_COMMENT.match(line))}
+
+
+def _meaning(key: str, comments: dict[str, str]) -> str:
+    name = key.rpartition(".")[2]
+    if key in MEANINGS:
+        return MEANINGS[key]
+    if name in comments:
+        return comments[name]
+    raise ValueError(
+        f"scenario key {key!r} has no meaning: add one to tpfc.app.domain.schema_doc.MEANINGS "
+        f"or a comment after the field in the schema"
+    )
+
+
+def _key(prefix: str, name: str, field: FieldInfo, comments: dict[str, str]) -> KeyDoc:
+    typ = _type_name(field.annotation) + _constraints(field.metadata)
+    return KeyDoc(name, typ, _default(field), _meaning(prefix + name, comments))
 
 
 def schema() -> tuple[tuple[KeyDoc, ...], tuple[SectionDoc, ...]]:
@@ -190,12 +215,13 @@ def schema() -> tuple[tuple[KeyDoc, ...], tuple[SectionDoc, ...]]:
     for name, field in ScenarioFile.model_fields.items():
         section = _section_model(field.annotation)
         if section is None:
-            top.append(_key("", name, field))
+            top.append(_key("", name, field, _field_comments(ScenarioFile)))
             continue
         model, array = section
         if name not in SECTIONS:
             raise ValueError(f"scenario section [{name}] has no meaning in schema_doc.SECTIONS")
-        keys = tuple(_key(f"{name}.", k, f) for k, f in model.model_fields.items())
+        comments = _field_comments(model)
+        keys = tuple(_key(f"{name}.", k, f, comments) for k, f in model.model_fields.items())
         sections.append(SectionDoc(name, array, field.is_required(), SECTIONS[name], keys))
     known = {k.key for k in top} | {f"{s.name}.{k.key}" for s in sections for k in s.keys}
     stale = sorted(set(MEANINGS) - known) + sorted(set(SECTIONS) - {s.name for s in sections})
