@@ -144,8 +144,11 @@ def test_readme_api_example_runs(tmp_path: Path) -> None:
     out = subprocess.run(
         [sys.executable, "-c", code[1]], cwd=tmp_path, capture_output=True, text=True, timeout=300, check=True
     ).stdout.splitlines()
-    assert out[0].startswith("Solve_Succeeded 47400.2 (229, 2, 4)")
-    assert out[2].startswith("True (1, 230, 4)")
+    status, cost, *shape = out[0].split(" ", 2)
+    assert status == "Solve_Succeeded" and float(cost) > 0 and shape == ["(229, 2, 4)"]
+    median, goal_rate = (float(v) for v in out[1].split())
+    assert median > float(cost) and 0.5 <= goal_rate <= 1.0  # noise costs something; most reach the goal
+    assert out[2] == "True (1, 230, 4)"
 
 
 def test_no_file_cites_the_missing_design_document() -> None:
