@@ -17,6 +17,7 @@ from tpfc.app.mavlink.vehicle.params import Params
 BAD_OPTIONS = [
     ("--failsafe-timeout", "-1"),
     ("--failsafe-timeout", "0"),
+    ("--retry-interval", "0"),
     ("--friction", "0"),
     ("--episodes", "0"),
     ("--seed", "-1"),
@@ -54,7 +55,7 @@ def test_ports_and_hosts_are_named_in_their_errors(tmp_path: Path) -> None:
 
 def test_the_parameters_are_checked_against_the_same_table_as_the_options() -> None:
     params = Params(load_scenario("car"), eps=0.0, friction=0.9, seed=0, timeout=3.0)
-    for key in ("eps", "friction", "seed", "failsafe_timeout", "replan_threshold"):
+    for key in ("eps", "friction", "seed", "failsafe_timeout", "retry_interval", "replan_threshold"):
         limit = LIMITS[key]
         assert params.table[params.index[str(limit.param)]].limit is limit
 

@@ -26,27 +26,41 @@ def machine(
     lockstep: bool = True,
     speed: float | None = None,
     timeout: list[float] | None = None,
+    retry: list[float] | None = None,
 ) -> Arming:
-    """A machine for two controls, 0.1 s periods, FS_TIMEOUT `timeout[0]` (3 s) read each time."""
-    limit = timeout or [3.0]
-    return Arming(
-        clock, dt=DT, nu=2, airborne=airborne, lockstep=lockstep, speed=speed, timeout=lambda: limit[0]
-    )
+    """A machine for two controls, 0.1 s periods, FS_TIMEOUT `timeout[0]` (3 s) and CTL_RETRY
+    `retry[0]` (0.1 s) read each time."""
+    limit, again = timeout or [3.0], retry or [0.1]
+    return Arming(clock, dt=DT, nu=2, airborne=airborne, lockstep=lockstep, speed=speed,
+                  timeout=lambda: limit[0], retry=lambda: again[0])  # fmt: skip
+
+
+def wake(clock: FakeClock, arm: Arming) -> Do:
+    """Sleep until the machine's deadline, as the vehicle's select does, and tick."""
+    clock.advance(arm.deadline() - clock.t + 1e-6)
+    return arm.tick()
 
 
 # --- the arming and failsafe machine -------------------------------------------------------------
 
 
-def test_a_silent_companion_stops_a_ground_vehicle_after_the_timeout_then_it_disarms() -> None:
+def test_a_silent_companion_gets_the_state_again_each_retry_interval_then_the_failsafe_stops_it() -> None:
     clock = FakeClock()
     arm = machine(clock)
     arm.arm()
     arm.state_sent(0)
-    assert arm.state is ArmState.ARMED and arm.deadline() == pytest.approx(clock.t + 3.0)
-    clock.advance(2.99)
+    sent_at = clock.t
+    assert arm.state is ArmState.ARMED and arm.deadline() == pytest.approx(clock.t + 0.1)
+    clock.advance(0.099)
     assert arm.tick() is Do.WAIT
-    clock.advance(0.02)
-    assert arm.tick() is Do.FAILSAFE
+    clock.advance(0.002)
+    assert arm.tick() is Do.RESEND_STATE and arm.deadline() == pytest.approx(clock.t + 0.1)
+    resends, do = 1, Do.RESEND_STATE
+    while do is Do.RESEND_STATE:
+        do = wake(clock, arm)
+        resends += do is Do.RESEND_STATE
+    # every 0.1 s until FS_TIMEOUT, which counts from the first send, not from the last retry
+    assert do is Do.FAILSAFE and resends == 29 and clock.t - sent_at == pytest.approx(3.0, abs=1e-5)
     assert arm.state is ArmState.FAILSAFE_STOP and arm.cause is Cause.FAILSAFE
     assert arm.why == "no control for 3 s"
     assert arm.control(0, np.ones(2)).verdict is Verdict.IGNORED  # too late: the vehicle has taken over
@@ -95,10 +109,43 @@ def test_lockstep_steps_only_on_the_control_for_the_pending_state_and_measures_i
     verdict = arm.control(100_000, np.zeros(2))
     assert verdict.verdict is Verdict.STEP and verdict.latency_s == pytest.approx(0.02)
     assert arm.control(100_000, np.zeros(2)).verdict is Verdict.STALE  # answered already
+    clock.advance(1.0)
+    assert arm.tick() is Do.WAIT  # no state awaits a control: nothing to send again
     assert arm.schedule_state(2)  # unpaced: the next state goes out at once
     arm.state_sent(200_000)
-    clock.advance(2.0)
-    assert arm.tick() is Do.WAIT  # the wait for a control counts from the state sent
+    clock.advance(0.15)
+    assert arm.tick() is Do.RESEND_STATE  # its control is late
+    clock.advance(0.03)
+    verdict = arm.control(200_000, np.zeros(2))  # the answer to the retry, or the first one late
+    assert verdict.verdict is Verdict.STEP and verdict.latency_s == pytest.approx(0.18)  # from the first send
+    assert arm.control(200_000, np.zeros(2)).verdict is Verdict.STALE  # the other of the two
+    assert arm.schedule_state(3)
+    arm.state_sent(300_000)
+    clock.advance(2.9)
+    assert arm.tick() is Do.RESEND_STATE  # the wait for a control counts from the state sent
+
+
+def test_the_retry_interval_is_read_each_time_and_only_a_lockstep_vehicle_waiting_on_a_state_retries() -> (
+    None
+):
+    clock = FakeClock()
+    again = [0.1]
+    arm = machine(clock, retry=again)
+    arm.arm()
+    arm.state_sent(0)
+    again[0] = 0.5  # CTL_RETRY may change while armed: the next interval is the new one
+    assert wake(clock, arm) is Do.RESEND_STATE and arm.deadline() == pytest.approx(clock.t + 0.5)
+    paced = machine(clock, speed=1.0)
+    paced.arm()
+    paced.state_sent(0)
+    assert paced.control(0, np.zeros(2)).verdict is Verdict.STEP
+    assert not paced.schedule_state(1)  # held back for its time: not awaited yet
+    assert [wake(clock, paced) for _ in range(2)] == [Do.SEND_STATE, Do.SEND_STATE]  # until it is sent
+    live = machine(clock, lockstep=False)
+    live.arm()
+    live.state_sent(0)
+    # real time never waits on a state, so it never sends one again: it steps, and stops unanswered
+    assert [wake(clock, live) for _ in range(4)] == [Do.CONTROL, Do.STOP, Do.STOP, Do.STOP]
 
 
 def test_paced_lockstep_sends_each_state_on_its_schedule_and_real_time_takes_the_state_before() -> None:
@@ -126,8 +173,8 @@ def test_disarming_mid_episode_drops_the_pending_state_and_illegal_transitions_r
     arm = machine(clock, timeout=limit)
     arm.arm()
     arm.state_sent(500_000)
-    limit[0] = 0.5  # FS_TIMEOUT may change while armed: the machine reads it each time
-    assert arm.deadline() == pytest.approx(clock.t + 0.5)
+    limit[0] = 0.05  # FS_TIMEOUT may change while armed: the machine reads it each time
+    assert arm.deadline() == pytest.approx(clock.t + 0.05)  # now before the retry
     with pytest.raises(RuntimeError, match="arm while armed"):
         arm.arm()
     arm.disarm()
@@ -219,4 +266,44 @@ def test_a_quadrotor_whose_companion_falls_silent_hovers_lands_and_disarms(tmp_p
     assert (
         record["steps"] == round(HOVER_S / DT) + 1 and record["x"][-1][2] < 0.15
     )  # hovered, then one landing step
+    vehicle.plant.close()
+
+
+def test_a_lost_state_goes_again_to_the_companion_alone_and_its_answer_steps_the_world_once(
+    tmp_path: Path,
+) -> None:
+    clock, gcs, companion = FakeClock(), FakeLink(), FakeLink()
+    opts = SimOptions(lockstep=True, retry=0.2, out=tmp_path, quiet=True)
+    vehicle = Vehicle(load_scenario("car"), gcs, companion, opts, clock)  # type: ignore[arg-type]
+    assert vehicle.params["CTL_RETRY"] == pytest.approx(0.2)
+    companion_ready(vehicle, companion)
+    vehicle.router.route(gcs, command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    (first,) = companion.of("DEBUG_FLOAT_ARRAY")
+    vehicle.next_heartbeat = clock.t + 60  # no 1 Hz heartbeat round in this test's second
+    beats = len(companion.of("HEARTBEAT"))
+    clock.advance(0.19)
+    vehicle.tick()
+    assert len(companion.of("DEBUG_FLOAT_ARRAY")) == 1  # not yet
+    clock.advance(0.02)
+    vehicle.tick()
+    again = companion.of("DEBUG_FLOAT_ARRAY")[-1]
+    assert (again.time_usec, again.array_id, again.data) == (first.time_usec, 0, first.data)
+    assert len(gcs.of("DEBUG_FLOAT_ARRAY")) == 1  # the ground station needs no second copy
+    # before the first step the armed HEARTBEAT goes too: the companion may have lost that one
+    assert len(companion.of("HEARTBEAT")) == beats + 1 and companion.of("HEARTBEAT")[-1].base_mode & 128
+    vehicle.router.route(companion, control(first.time_usec, 0.5))  # the answer to the retry
+    vehicle.router.route(companion, control(first.time_usec, 0.5))  # the first answer, late
+    (state1,) = [m for m in companion.of("DEBUG_FLOAT_ARRAY") if m.array_id == 1]
+    beats = len(companion.of("HEARTBEAT"))
+    clock.advance(0.21)
+    vehicle.tick()
+    assert companion.of("DEBUG_FLOAT_ARRAY")[-1].time_usec == state1.time_usec
+    assert len(companion.of("HEARTBEAT")) == beats  # flying: the state alone
+    vehicle.router.route(companion, control(state1.time_usec, 0.5))
+    vehicle.router.route(companion, control(first.time_usec, 0.5))  # a control for an older state
+    vehicle.router.route(gcs, command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0))
+    record = json.loads((tmp_path / "episode-000.json").read_text())
+    assert record["steps"] == 2 and record["retries"] == 2
+    assert record["dropped"]["companion"] == {"stale_control": 2}
+    assert record["latencies_s"] == pytest.approx([0.21, 0.21])  # from the first send of each state
     vehicle.plant.close()

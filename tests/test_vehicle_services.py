@@ -1,18 +1,20 @@
 """The vehicle's MAVLink services without sockets: the router's dispatch table, the parameter
-server, the command handler and the telemetry scheduler, with links that record what they were given."""
+server, the mission server's retries, the command handler and the telemetry scheduler, with links
+that record what they were given."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
-from vehicle_fakes import COMPANION, GCS, FakeLink, command, sent_by
+from vehicle_fakes import COMPANION, GCS, FakeClock, FakeLink, command, sent_by
 
 from tpfc.app.domain.scenarios import load_scenario
 from tpfc.app.domain.vehicles import vehicle_kind
 from tpfc.app.mavlink.frames import Origin, model_pose
 from tpfc.app.mavlink.telemetry import Snapshot
 from tpfc.app.mavlink.vehicle.commands import CommandHandler
+from tpfc.app.mavlink.vehicle.mission import MAX_RETRIES, MissionServer
 from tpfc.app.mavlink.vehicle.param_server import ParamServer
 from tpfc.app.mavlink.vehicle.params import Params
 from tpfc.app.mavlink.vehicle.router import Router
@@ -75,8 +77,9 @@ def test_the_parameter_server_lists_reads_sets_and_refuses_with_the_unchanged_va
     on = server.handlers()
     on["PARAM_REQUEST_LIST"](link, sent_by(mavlink.MAVLink_param_request_list_message(1, 1)))
     values = link.of("PARAM_VALUE")
-    assert [v.param_index for v in values] == list(range(len(params))) == list(range(10))
-    assert {v.param_count for v in values} == {10} and values[5].param_id == "CTL_PERIOD"
+    assert [v.param_index for v in values] == list(range(len(params))) == list(range(11))
+    assert {v.param_count for v in values} == {11} and values[5].param_id == "CTL_PERIOD"
+    assert values[10].param_id == "CTL_RETRY"  # last: the indices before it are as they were
     link.sent.clear()
     on["PARAM_REQUEST_READ"](
         link, sent_by(mavlink.MAVLink_param_request_read_message(1, 1, b"FS_TIMEOUT", -1))
@@ -101,6 +104,52 @@ def test_the_parameter_server_lists_reads_sets_and_refuses_with_the_unchanged_va
     assert [(v.param_id, v.param_value) for v in link.sent] == [("SIM_FRICTION", pytest.approx(0.9))]
     param_set(b"NOPE", 1.0)  # refused, and there is no value to answer with
     assert said[-1] == "param refused: NOPE: no such parameter" and len(link.sent) == 1
+
+
+# --- the mission server on a lossy link ---------------------------------------------------------
+
+
+def test_a_mission_upload_asks_again_for_a_lost_item_acks_a_repeated_last_item_again_and_gives_up() -> None:
+    clock, gcs, said, changes = FakeClock(), FakeLink(), [], []
+
+    def announce(text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        said.append(text)
+
+    server = MissionServer(
+        load_scenario("car"), Origin(), announce, lambda: changes.append(1), lambda: False, clock
+    )
+    on = server.handlers()
+    count = sent_by(mavlink.MAVLink_mission_count_message(1, 1, 1, mavlink.MAV_MISSION_TYPE_MISSION))
+    on["MISSION_COUNT"](gcs, count)
+    clock.advance(0.2)
+    server.tick()
+    assert [r.seq for r in gcs.of("MISSION_REQUEST_INT")] == [0]
+    clock.advance(0.06)  # no item within the protocol's 250 ms: asked for again, of the uploader
+    server.tick()
+    requests = gcs.of("MISSION_REQUEST_INT")
+    assert [r.seq for r in requests] == [0, 0] and (
+        requests[-1].target_system,
+        requests[-1].target_component,
+    ) == GCS
+    local, waypoint = mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_CMD_NAV_WAYPOINT
+    item = sent_by(mavlink.MAVLink_mission_item_int_message(
+        1, 1, 0, local, waypoint, 0, 1, 0, 0, 0, float("nan"), 50000, 47000, 0.0, 0))  # fmt: skip
+    on["MISSION_ITEM_INT"](gcs, item)
+    on["MISSION_ITEM_INT"](gcs, item)  # the ACK was lost: the uploader sends its last item again
+    assert [a.type for a in gcs.of("MISSION_ACK")] == [mavlink.MAV_MISSION_ACCEPTED] * 2
+    assert changes == [1] and len(said) == 1 and said[0].startswith("goal set: 4.70, 5.00")
+    goal = server.goal.copy()
+    clock.advance(10.0)
+    server.tick()
+    on["MISSION_ITEM_INT"](gcs, item)  # long after: no upload it belongs to, nothing to answer
+    assert len(gcs.of("MISSION_REQUEST_INT")) == 2 and len(gcs.of("MISSION_ACK")) == 2
+    on["MISSION_COUNT"](gcs, count)  # an uploader gone silent: asked MAX_RETRIES times more, then cancelled
+    for _ in range(MAX_RETRIES + 3):
+        clock.advance(0.26)
+        server.tick()
+    assert len(gcs.of("MISSION_REQUEST_INT")) == 2 + 1 + MAX_RETRIES
+    assert gcs.of("MISSION_ACK")[-1].type == mavlink.MAV_MISSION_OPERATION_CANCELLED
+    assert np.array_equal(server.goal, goal) and changes == [1]  # the goal stays as it was
 
 
 # --- the command handler and the telemetry scheduler ----------------------------------------------

@@ -31,6 +31,7 @@ class LinkStats:
     latency_p99_s: float | None
     dropped: dict[str, dict[str, int]]  # per link, per reason
     lockstep: bool
+    retries: int = 0  # lockstep: states the vehicle re-sent because their control had not come
 
 
 @dataclass(frozen=True, kw_only=True)

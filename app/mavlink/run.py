@@ -86,7 +86,8 @@ def run_linked_episode(
         sc.problem, X, U, keys=[(seed, 0)], collided=collided, replans=replans, online_s=float(c["online_s"])
     )
     nominal = NominalPath(np.array(c["nominal_x"]), np.array(c["nominal_u"]), float(c["nominal_cost"]))
-    stats = LinkStats(v["latency_median_s"], v["latency_p99_s"], v["dropped"], v["lockstep"])
+    stats = LinkStats(latency_median_s=v["latency_median_s"], latency_p99_s=v["latency_p99_s"],
+                      dropped=v["dropped"], lockstep=v["lockstep"], retries=v["retries"])  # fmt: skip
     return EpisodeRun(
         scenario=sc,
         method=method,

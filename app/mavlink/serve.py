@@ -3,19 +3,29 @@
 Both check their options against the one table of limits, claim this session's own numbered
 files in `--out` (never an earlier session's), and run inside the one shutdown path: SIGINT and
 SIGTERM end the episode in progress as interrupted, tell the ground station and close the logs.
-A vehicle whose `--episodes K` all failed exits non-zero.
+A vehicle whose `--episodes K` all failed exits non-zero. A vehicle done with its episodes says
+goodbye more than once (FAREWELL_BEATS heartbeat rounds): its disarmed HEARTBEAT is the companion's
+cue that the last episode is over, and on a lossy link that one datagram could be lost.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tpfc.app.domain.limits import check_options
 from tpfc.app.mavlink.link import COMPANION_ID, VEHICLE_ID, Link, Tlog, parse_address, read_key
 from tpfc.app.runtime.sessions import claim, claim_beside
 from tpfc.app.runtime.shutdown import interruptible
+
+if TYPE_CHECKING:
+    from tpfc.app.mavlink.vehicle import Vehicle
+
+FAREWELL_BEATS = 5  # heartbeat rounds, FAREWELL_S apart, as the vehicle leaves
+FAREWELL_S = 0.02
 
 
 def _signing_key(path: Path | None) -> bytes | None:
@@ -23,7 +33,7 @@ def _signing_key(path: Path | None) -> bytes | None:
 
 
 def _sim_options(args: argparse.Namespace) -> dict[str, float | None]:
-    keys = ("eps", "friction", "seed", "failsafe_timeout", "speed", "episodes")
+    keys = ("eps", "friction", "seed", "failsafe_timeout", "retry_interval", "speed", "episodes")
     return {key: getattr(args, key) for key in keys}
 
 
@@ -56,6 +66,7 @@ def serve_vehicle(args: argparse.Namespace) -> None:
         friction=args.friction,
         seed=args.seed,
         timeout=args.failsafe_timeout,
+        retry=args.retry_interval,
         origin=origin,
         episodes=args.episodes,
         out=args.out,
@@ -71,6 +82,7 @@ def serve_vehicle(args: argparse.Namespace) -> None:
         with interruptible():
             vehicle = Vehicle(sc, gcs, companion, opts)
             vehicle.run()
+            _farewell(vehicle)
     finally:
         tlog.close()
     failed = vehicle.recorder.failed
@@ -78,6 +90,12 @@ def serve_vehicle(args: argparse.Namespace) -> None:
         raise RuntimeError(
             f"every one of the {failed} episodes failed (diverged, or never flown); see {tlog.path}"
         )
+
+
+def _farewell(vehicle: Vehicle) -> None:
+    for _ in range(FAREWELL_BEATS):
+        time.sleep(FAREWELL_S)
+        vehicle.heartbeat()
 
 
 def serve_companion(args: argparse.Namespace) -> None:

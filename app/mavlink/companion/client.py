@@ -147,7 +147,9 @@ class VehicleClient:
         raise LinkTimeoutError(f"the vehicle did not answer {what} within {timeout:g} s")
 
     def read_params(self) -> dict[str, float]:
-        """The whole parameter table: the list once, then each index still missing by READ."""
+        """The whole parameter table, as the parameter protocol has it read over a lossy link: the
+        list (asked again until a value comes), then, once it has stopped, every index still missing
+        by PARAM_REQUEST_READ, asked again each RETRY_S until none is."""
         params: dict[int, tuple[str, float]] = {}
         count: int | None = None
         heard = -np.inf
@@ -157,8 +159,8 @@ class VehicleClient:
             if count is None:
                 self.link.mav.param_request_list_send(*VEHICLE)
             elif time.monotonic() - heard >= 0.9 * RETRY_S:  # the list has stopped: fill its gaps
-                missing = next(i for i in range(count) if i not in params)
-                self.link.mav.param_request_read_send(*VEHICLE, b"", missing)
+                for missing in (i for i in range(count) if i not in params):
+                    self.link.mav.param_request_read_send(*VEHICLE, b"", missing)
 
         while count is None or len(params) < count:
             remaining = deadline - time.monotonic()

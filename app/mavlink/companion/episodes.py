@@ -8,6 +8,12 @@ vehicle's `CFG_REV`; the vehicle refuses to arm otherwise). Armed, it answers ev
 `time_usec`, each control divided by its bound magnitude, and reports its cost fraction
 (NAMED_VALUE_FLOAT `COST_FRAC`) and replans (STATUSTEXT). Nothing of `physics/` is imported.
 
+UDP may lose, duplicate or reorder datagrams, and a lockstep vehicle re-sends a state whose control
+has not come. So the policy acts once per state, in order: a state seen again (by its `time_usec`,
+which never goes back on a vehicle) gets the control it got the first time, and an older one than
+the newest answered (a late datagram) gets nothing, so neither moves the policy's replanning state
+or its cost fraction, and a retry never changes the trajectory.
+
 The link work is `VehicleClient`'s; this module is the episodes: what to plan for, when to arm,
 how to fly, what to record. It uses a policy through the `Policy` protocol alone. It flies only
 the scenario the vehicle has (`scenario_id`), and an episode cut short (SIGINT, SIGTERM, the
@@ -17,14 +23,14 @@ vehicle lost) is recorded as such before the error goes on up.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from tpfc.app.domain.initial_guess import scenario_guess
-from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import Scenario, with_overrides
 from tpfc.app.domain.vehicles import vehicle_kind
 from tpfc.app.mavlink import scenario_id
@@ -58,6 +64,14 @@ class ControlOptions:
     quiet: bool = False
 
 
+@dataclass(frozen=True)
+class Answer:
+    """The newest state answered (its `time_usec`) and the controls it got, as sent."""
+
+    time_us: int = -1
+    controls: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
 class Companion:
     """Plans for the vehicle's configuration, flies its episodes and records them."""
 
@@ -68,7 +82,8 @@ class Companion:
         self.armed_for = -1  # the configuration revision last flown
         self.episodes_done = self.failed = 0
         self.plans: dict[tuple[bytes, bytes, bytes, float], tuple[Scenario, Policy]] = {}
-        self.start, self.online, self.steps = 0.0, 0.0, 0  # of the episode flying now
+        self.start, self.online, self.steps, self.retries = 0.0, 0.0, 0, 0  # of the episode flying now
+        self.answer = Answer()  # over episodes too: a late state of the last one is older still
 
     def run(self) -> None:
         self.plan(self.sc)  # the scenario as it stands, while the vehicle starts up
@@ -107,6 +122,7 @@ class Companion:
         """Read the vehicle's configuration and plan for it; None if planning failed (said why)."""
         v, pb = self.vehicle, self.sc.problem
         rev = v.cfg_rev
+        self.answer = Answer()  # a new configuration, or a restarted vehicle whose clock began again
         params, goal = v.read_params(), v.read_goal(pb.cost.goal, self.kind)
         nu = pb.model.nu
         needed = {"CTL_PERIOD", "TPFC_REPLAN_THR"} | {
@@ -137,8 +153,7 @@ class Companion:
         key = (pb.cost.goal.tobytes(), pb.u_lower.tobytes(), pb.u_upper.tobytes(), sc.spec.replan.threshold)
         if key not in self.plans:
             try:
-                policy = make_policy(sc, self.opts.method, scenario_guess(sc))
-                policy.plan(pb.x0)
+                policy = planned_policy(sc, self.opts.method, scenario_guess(sc))
             except (PlanningError, GuessError) as err:
                 self.vehicle.say(f"planning failed: {err}", mavlink.MAV_SEVERITY_ERROR)
                 if self.opts.arm:  # unattended (`tpfc run`): nobody will change the goal
@@ -169,7 +184,7 @@ class Companion:
         sigma = np.maximum(np.abs(pb.u_lower), np.abs(pb.u_upper))
         policy.start(1)
         self.armed_for = v.plan_rev
-        self.start, self.online, self.steps, replans = time.monotonic(), 0.0, 0, 0
+        self.start, self.online, self.steps, self.retries, replans = time.monotonic(), 0.0, 0, 0, 0
         end = "failed"
         try:
             while v.armed:
@@ -195,9 +210,12 @@ class Companion:
         for msg in v.drain():
             if msg.get_type() != "DEBUG_FLOAT_ARRAY" or msg.name != STATE_ARRAY or msg.array_id >= pb.N:
                 continue
+            if self._seen(msg):
+                continue
             t, t0 = msg.array_id, time.perf_counter()
             X = np.asarray(msg.data[: pb.model.nx], dtype=float)[None]
-            v.send_controls(msg.time_usec, policy.act(t, X)[0] / sigma)
+            self.answer = Answer(msg.time_usec, policy.act(t, X)[0] / sigma)
+            v.send_controls(msg.time_usec, self.answer.controls)
             self.online += time.perf_counter() - t0
             self.steps += 1
             n = int(policy.stats().replans[0])
@@ -209,6 +227,18 @@ class Companion:
                 v.send_cost_fraction(msg.time_usec, float(fraction[0]))
         v.pump(0.2)
         return replans
+
+    def _seen(self, state: mavlink.MAVLink_message) -> bool:
+        """True for a state not to act on: the newest answered again (a retry or a duplicate gets
+        its control again), or an older one (a late datagram: dropped and counted)."""
+        if state.time_usec > self.answer.time_us:
+            return False
+        if state.time_usec == self.answer.time_us:
+            self.vehicle.send_controls(state.time_usec, self.answer.controls)
+            self.retries += 1
+        else:
+            self.vehicle.link.dropped["late_state"] += 1
+        return True
 
     def _write(self, sc: Scenario, policy: Policy, end: str) -> None:
         """The episode's record, numbered on from the records already in the folder (a signal
@@ -233,6 +263,7 @@ class Companion:
             "wall_time_s": time.monotonic() - self.start,
             "replans": int(stats.replans[0]),
             "replan_failures": int(stats.replan_failures[0]),
+            "retries": self.retries,  # states answered again with the control they had got
             "dropped": dict(self.vehicle.link.dropped),
         }
         write_json(claim(out, "companion"), record)

@@ -1,9 +1,13 @@
 """The vehicle's arming and failsafe state machine, on an injected clock.
 
-When to step, when to wait for the companion and when to give up on it are decisions of time
-alone, so they live here, apart from sockets and physics, and are tested with a fake clock. The
-vehicle asks `tick()` what to do now and tells the machine what happened (a state sent, a control
-received); the machine never steps the world itself.
+When to step, when to wait for the companion, when to ask it again and when to give up on it
+are decisions of time alone, so they live here, apart from sockets and physics, and are tested
+with a fake clock. The vehicle asks `tick()` what to do now and tells the machine what happened
+(a state sent, a control received); the machine never steps the world itself.
+
+UDP loses datagrams, so in lockstep a state or its control may never arrive: every CTL_RETRY
+seconds without the control the vehicle re-sends the state it waits on (the companion answers a
+state it has answered with the same control), while FS_TIMEOUT still counts from the first send.
 
     DISARMED ─arm→ ARMED ─no control for FS_TIMEOUT, or NAV_LAND→ FAILSAFE_STOP       (ground)
                                                                   FAILSAFE_HOVER ─HOVER_S→ FAILSAFE_LAND
@@ -22,6 +26,10 @@ from tpfc.app.mavlink.vehicle.failsafe import HOVER_S, STOP_S
 
 Clock = Callable[[], float]  # monotonic seconds
 FRESH_PERIODS = 1.5  # real time: a control this many periods old still drives the next step
+# CTL_RETRY's default: well above a state's round trip to its control on loopback or a LAN, tail
+# included (a lost datagram is what it waits for, not a slow answer), and so far under the
+# default FS_TIMEOUT (3 s) that some thirty re-sends fit in before the failsafe
+RETRY_S = 0.1
 
 
 class ArmState(Enum):
@@ -47,6 +55,7 @@ class Do(Enum):
 
     WAIT = "nothing yet"
     SEND_STATE = "send the paced state now"
+    RESEND_STATE = "lockstep: re-send the state whose control has not come"
     CONTROL = "step with the companion's latest control"
     STOP = "step with the ground vehicle stopped"
     HOVER = "step holding a level hover"
@@ -83,15 +92,19 @@ class Arming:
         lockstep: bool,
         speed: float | None,
         timeout: Callable[[], float],
+        retry: Callable[[], float] = lambda: RETRY_S,
     ) -> None:
-        """`timeout` is FS_TIMEOUT, read each time (it may change while armed); `speed` paces
-        lockstep to at most that × real time (None: as fast as the companion answers)."""
+        """`timeout` is FS_TIMEOUT and `retry` CTL_RETRY, read each time (they may change while
+        armed); `speed` paces lockstep to at most that × real time (None: as fast as the
+        companion answers)."""
         self.clock, self.dt, self.dt_us, self.nu = clock, dt, round(dt * 1e6), nu
         self.airborne, self.lockstep, self.speed, self.timeout = airborne, lockstep, speed, timeout
+        self.retry = retry
         self.state = ArmState.DISARMED
         self.cause, self.why = Cause.FAILSAFE, ""
         self.armed_at = self.failsafe_since = self.state_sent_at = self.last_control_at = 0.0
         self.next_step_at = 0.0  # real time and failsafe: when the next period is due
+        self.retry_at = 0.0  # lockstep: when to re-send the pending state if its control has not come
         self.pending_us: int | None = None  # time_usec of the newest state sent while armed
         self.state_due: float | None = None  # paced lockstep: when to send the next state
         self.latest_u = np.zeros(nu)
@@ -122,6 +135,7 @@ class Arming:
     def state_sent(self, time_us: int) -> None:
         """The state stamped `time_us` went out: in lockstep the vehicle now waits for its control."""
         self.pending_us, self.state_sent_at, self.state_due = time_us, self.clock(), None
+        self.retry_at = self.state_sent_at + self.retry()
 
     def schedule_state(self, k: int) -> bool:
         """After step k: True to send its state now; False if paced lockstep holds it back until
@@ -162,7 +176,8 @@ class Arming:
             return self.next_step_at
         if self.state_due is not None:
             return self.state_due
-        return self.state_sent_at + self.timeout()
+        failsafe_at = self.state_sent_at + self.timeout()
+        return failsafe_at if self.pending_us is None else min(failsafe_at, self.retry_at)
 
     def tick(self) -> Do:
         now = self.clock()
@@ -177,6 +192,9 @@ class Arming:
             if now - self.state_sent_at > timeout:
                 self.enter_failsafe(f"no control for {timeout:g} s")
                 return Do.FAILSAFE
+            if self.pending_us is not None and now >= self.retry_at:
+                self.retry_at = now + self.retry()
+                return Do.RESEND_STATE
             return Do.WAIT
         if now < self.next_step_at:
             return Do.WAIT

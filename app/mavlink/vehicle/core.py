@@ -21,14 +21,14 @@ from tpfc.app.domain.vehicles import vehicle_kind
 from tpfc.app.mavlink import scenario_id
 from tpfc.app.mavlink.frames import Origin, model_pose
 from tpfc.app.mavlink.link import VEHICLE_ID, Announcer, Endpoint, Link
-from tpfc.app.mavlink.telemetry import Snapshot, state_array
+from tpfc.app.mavlink.telemetry import Snapshot
 from tpfc.app.mavlink.vehicle import autopilot
-from tpfc.app.mavlink.vehicle.arming import Arming, Cause, Clock, Do
+from tpfc.app.mavlink.vehicle.arming import RETRY_S, Arming, Cause, Clock, Do
 from tpfc.app.mavlink.vehicle.boot_clock import BootClock
 from tpfc.app.mavlink.vehicle.commands import CommandHandler
 from tpfc.app.mavlink.vehicle.failsafe import LANDED_Z_M, hold_control
 from tpfc.app.mavlink.vehicle.mission import MissionServer
-from tpfc.app.mavlink.vehicle.offboard import ControlInput
+from tpfc.app.mavlink.vehicle.offboard import Offboard
 from tpfc.app.mavlink.vehicle.param_server import ParamServer
 from tpfc.app.mavlink.vehicle.params import Params
 from tpfc.app.mavlink.vehicle.prearm import PrearmCheck
@@ -54,6 +54,7 @@ class SimOptions:
     friction: float = 0.9
     seed: int = 0
     timeout: float = 3.0
+    retry: float = RETRY_S  # lockstep: re-send the awaited state after this long without its control
     origin: Origin = field(default_factory=Origin)
     episodes: int | None = None  # stop after this many; None: serve until interrupted
     out: Path = Path("out/sim")
@@ -79,7 +80,9 @@ class Vehicle:
         self.links = [link for link in (gcs, companion) if link is not None]
         self.companion = companion
         self.kind = vehicle_kind(sc.problem.model.name)
-        self.params = Params(sc, opts.eps, opts.friction, opts.seed, opts.timeout)
+        self.params = Params(
+            sc, eps=opts.eps, friction=opts.friction, seed=opts.seed, timeout=opts.timeout, retry=opts.retry
+        )
         self.origin = Origin.from_ints(*opts.origin.to_ints())  # exactly what GPS_GLOBAL_ORIGIN says
         self.nu, self.dt = sc.problem.model.nu, sc.problem.model.dt
         self.next_heartbeat = 0.0
@@ -94,7 +97,8 @@ class Vehicle:
 
         self.arming = Arming(clock, dt=self.dt, nu=self.nu, airborne=self.kind.airborne,
                              lockstep=opts.lockstep, speed=opts.speed,
-                             timeout=lambda: self.params["FS_TIMEOUT"])  # fmt: skip
+                             timeout=lambda: self.params["FS_TIMEOUT"],
+                             retry=lambda: self.params["CTL_RETRY"])  # fmt: skip
         armed = self.arming.armed_now
         self.prearm = PrearmCheck(companion, clock)
         self.streams = TelemetryScheduler(self._snapshot, VEHICLE_STREAMS)
@@ -103,14 +107,12 @@ class Vehicle:
         named: dict[str, Endpoint] = {**({"gcs": gcs} if gcs is not None else {}), "companion": companion}
         self.recorder = EpisodeRecorder(sc.name, opts.out, opts.lockstep, self.params, named, clock,
                                         opts.session)  # fmt: skip
-        services = (
-            self.boot,
-            ParamServer(self.params, armed, self.announce, self._broadcast, self.prearm.reconfigured, clock),
-            self.commands,
-            self.mission,
-            self.prearm,
-            ControlInput(companion, self.params, self.arming, self.recorder, self._step),
-        )
+        self.offboard = Offboard(companion=companion, broadcast=self._broadcast, heartbeat=self._heartbeat,
+                                 params=self.params, arming=self.arming, recorder=self.recorder,
+                                 step=self._step)  # fmt: skip
+        param_server = ParamServer(self.params, armed, self.announce, self._broadcast,
+                                   self.prearm.reconfigured, clock)  # fmt: skip
+        services = (self.boot, param_server, self.commands, self.mission, self.prearm, self.offboard)
         self.router = Router(VEHICLE_ID, self.links, [s.handlers() for s in services], self.announce.log)
 
     # --- the loop -------------------------------------------------------------------------
@@ -136,11 +138,12 @@ class Vehicle:
             self.plant.close()
 
     def tick(self) -> None:
-        """Whatever is due now: the heartbeat, telemetry, a step, the state, the failsafe."""
+        """Whatever is due now: the heartbeat, a mission item, telemetry, a step, a state, the failsafe."""
         now = self.clock()
         if now >= self.next_heartbeat:
             self.heartbeat()
             self.next_heartbeat = now + 1.0
+        self.mission.tick()
         if not self.arming.armed:
             self._telemetry()
             return
@@ -149,11 +152,14 @@ class Vehicle:
             self._took_over()
         elif do is Do.SEND_STATE:
             self._send_state()
+        elif do is Do.RESEND_STATE:
+            self.offboard.resend_state()
         elif do is Do.CONTROL:
             self._step(self.arming.latest_u)
-        elif do is not Do.WAIT:
-            failsafe = self.arming.in_failsafe
-            self._step(self._hold(do))
+        elif do is not Do.WAIT:  # the vehicle on its own for a period: stop, or hover (LAND: descending)
+            failsafe, model = self.arming.in_failsafe, self.recorder.episode.scenario.problem.model
+            land, bounds = do is Do.LAND, self.params.bounds()
+            self._step(hold_control(self.kind.airborne, self.x, model.params, land, bounds))
             if failsafe and self.arming.armed:
                 self._failsafe_progress()
 
@@ -166,7 +172,7 @@ class Vehicle:
     def heartbeat(self) -> None:
         """HEARTBEAT, the scenario flown and the configuration revision the companion must plan
         for (after the scenario, so a companion that knows the revision knows the scenario)."""
-        self._broadcast(heartbeat(self.kind.mav_type, self.arming.state, self.commands.custom_mode))
+        self._broadcast(self._heartbeat())
         boot_ms = self.boot.now_us() // 1000 & 0xFFFFFFFF
         values = ((scenario_id.SHAPE, self.scenario[0]), (scenario_id.DIGEST, self.scenario[1]),
                   ("CFG_REV", self.prearm.cfg_rev))  # fmt: skip
@@ -202,11 +208,11 @@ class Vehicle:
         for msg in self.streams.due(self.boot.now_us() * 1e-6):
             self._broadcast(msg, keep=self.arming.armed)
 
+    def _heartbeat(self) -> mavlink.MAVLink_message:
+        return heartbeat(self.kind.mav_type, self.arming.state, self.commands.custom_mode)
+
     def _send_state(self) -> None:
-        """The model state for the companion: in lockstep the vehicle now waits for its control."""
-        snap = self._snapshot()
-        self._broadcast(state_array(snap))
-        self.arming.state_sent(snap.time_usec)
+        self.offboard.send_state(self._snapshot())
 
     # --- episodes -------------------------------------------------------------------------
 
@@ -287,11 +293,6 @@ class Vehicle:
             f"{self.arming.cause.value}: {self.arming.why}: {action}", mavlink.MAV_SEVERITY_CRITICAL
         )
         self.heartbeat()
-
-    def _hold(self, do: Do) -> np.ndarray:
-        """What the vehicle does on its own for a period: stop, or hover (LAND: descending)."""
-        model = self.recorder.episode.scenario.problem.model
-        return hold_control(self.kind.airborne, self.x, model.params, do is Do.LAND, self.params.bounds())
 
     def _failsafe_progress(self) -> None:
         """After a failsafe period: once stopped or landed, say so and disarm."""

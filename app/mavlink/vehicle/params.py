@@ -4,7 +4,9 @@ Each parameter has a range (the simulator's tunables from `tpfc.app.domain.limit
 command line checks too) and a rule for when it may change; a set outside either is refused
 with the reason. Control bounds may be tightened but never widened past the scenario's (the
 URDF's actuators and the planner's problem are sized for them); the control period is the
-model's time step and is read-only. Noise, friction and seed take effect at the next arming.
+model's time step and is read-only. Noise, friction and seed take effect at the next arming; the
+failsafe timeout and the lockstep retry interval at once. The retry interval comes last, so the
+indices of the parameters before it are those of the vehicles that had no retries.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 
 from tpfc.app.domain.limits import LIMITS, Limit
 from tpfc.app.domain.scenarios import Scenario
+from tpfc.app.mavlink.vehicle.arming import RETRY_S
 
 
 @dataclass
@@ -41,9 +44,11 @@ def _tunable(key: str, value: float, doc: str, **rules: bool) -> Param:
 class Params:
     """An ordered table of parameters (index order is the PARAM_VALUE index)."""
 
-    def __init__(self, sc: Scenario, eps: float, friction: float, seed: int, timeout: float) -> None:
+    def __init__(
+        self, sc: Scenario, *, eps: float, friction: float, seed: int, timeout: float, retry: float = RETRY_S
+    ) -> None:
         pb = sc.problem
-        dt = Limit("CTL_PERIOD", "CTL_PERIOD", pb.model.dt, pb.model.dt, "s")
+        dt = Limit("CTL_PERIOD", "CTL_PERIOD", pb.model.dt, pb.model.dt, unit="s")
         table = [
             _tunable("eps", eps, "actuator noise level ε (σ = max |bound|)"),
             _tunable("friction", friction, "ground and obstacle friction μ"),
@@ -62,6 +67,8 @@ class Params:
                 limit = Limit(key, key, float(span[0]), float(span[1]))
                 doc = f"{'lower' if end == 'MIN' else 'upper'} bound of {name}"
                 table.append(Param(key, float(value), limit, doc, planning=True))
+        table.append(_tunable("retry_interval", retry, "lockstep: no control this long (s) → the state again",
+                              disarmed_only=False))  # fmt: skip
         self.table = table
         self.index = {p.name: i for i, p in enumerate(table)}
         self.nu = pb.model.nu

@@ -1,7 +1,7 @@
 """The episode recorder: what one armed run did, written to `episode-NNN.json` when it ends.
 
 The record is what `tpfc run` reads back to score the run (trajectory, applied controls,
-collision and failsafe steps, latencies, drop counters), so it is written atomically and as
+collision and failsafe steps, latencies, retries, drop counters), so it is written atomically and as
 strict JSON even when the episode is interrupted or diverged. Records are numbered on from the
 highest already in the folder, so a restarted vehicle never overwrites an earlier session's.
 """
@@ -32,6 +32,7 @@ class Episode:
     x: list[np.ndarray]
     u: list[np.ndarray] = field(default_factory=list)
     latencies: list[float] = field(default_factory=list)
+    retries: int = 0  # lockstep: states re-sent because their control had not come
     collision_step: int | None = None
     failsafe_step: int | None = None
     end: str = "running"
@@ -120,6 +121,7 @@ class EpisodeRecorder:
             "wall_time_s": self.clock() - ep.started,
             "latency_median_s": float(np.median(lat)) if lat.size else None,
             "latency_p99_s": float(np.percentile(lat, 99)) if lat.size else None,
+            "retries": ep.retries,
             "dropped": {name: dict(link.dropped) for name, link in self.links.items()},
             "received": {name: link.received for name, link in self.links.items()},
             "x": x,
