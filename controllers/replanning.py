@@ -12,6 +12,11 @@ warm-starts the planner from the episode's current nominal shifted to the replan
 re-predicted to first order from the measured state (primal and dual values:
 `controllers.warmstart`), and is timed with its gains: a replan whose solve stops short of an
 optimum (`Solved_To_Acceptable_Level`) has no gains and counts as failed.
+
+A replan takes over at once (`take_over` 0, the paper's synchronous replan) or a fixed number of
+steps after its trigger, planned from the predicted state at that step, and its solve runs on the
+policy's `executor` (`controllers.takeover`: in the caller's thread by default, beside the loop in
+a real-time companion).
 """
 
 from __future__ import annotations
@@ -31,15 +36,30 @@ from tpfc.controllers.online import OnlineSolves, OwnPlanner
 from tpfc.controllers.planner import Plan, Planner
 from tpfc.controllers.policy import PolicyStats, planned
 from tpfc.controllers.problem import Problem
-from tpfc.controllers.warmstart import FirstOrderStart
+from tpfc.controllers.takeover import Executor, Inline, Pending
+from tpfc.controllers.warmstart import FirstOrderStart, ahead
 
 
 @dataclass(frozen=True)
 class ReplanRule:
-    """When an episode replans: cost fraction above `threshold` (0: never), `min_interval` steps apart."""
+    """When an episode replans: cost fraction above `threshold` (0: never), `min_interval` steps
+    apart; a replan takes over `take_over` steps after its trigger (0: at once)."""
 
     threshold: float = 0.1
     min_interval: int = 5
+    take_over: int = 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplanRecord:
+    """One replan that took over: its episode, start time and state, the primal start its solver
+    was given (x, u) and the cost it reached, for comparing it with a re-solve from scratch."""
+
+    episode: int
+    t0: int
+    x: np.ndarray
+    start: tuple[np.ndarray, np.ndarray]
+    cost: float
 
 
 @dataclass(frozen=True)
@@ -49,6 +69,7 @@ class Replanned:
     plan: Plan
     expansion: Gains
     K: np.ndarray
+    start: tuple[np.ndarray, np.ndarray] | None = None  # the primal (x, u) its solver started from
 
     @property
     def iterations(self) -> int:
@@ -83,6 +104,12 @@ class Replanning(OwnPlanner, AffineFeedback):
         self._gains: Gains | None = None
         self._exact: dict[int, tuple[Plan, np.ndarray]] = {}
         self._solves = OnlineSolves()
+        self.executor: Executor = Inline()
+        self._pending: dict[int, Pending[Replanned | None]] = {}
+        self.late = np.zeros(0, dtype=int)  # per episode: replans that took over after their step
+        self._taken = np.zeros(0, dtype=int)  # per episode: replans that took over
+        self.recording = False  # keep a `ReplanRecord` of every replan that takes over
+        self.records: list[ReplanRecord] = []
         x = ca.SX.sym("x", problem.model.nx)  # l(x): the stage cost with its control terms simplified away
         self._state_costs = batched(ca.Function("l", [x], [problem.stage(x, ca.DM.zeros(problem.model.nu))]))
 
@@ -130,6 +157,8 @@ class Replanning(OwnPlanner, AffineFeedback):
         self._half_P = 0.5 * self._P  # ½ P_t of the prediction, halved once (exactly: a power of 2)
         self._exact = {k: v for k, v in self._exact.items() if v[0] is self.nominal}
         self._solves = OnlineSolves(M)
+        self._pending, self.records = {}, []
+        self.late, self._taken = np.zeros(M, dtype=int), np.zeros(M, dtype=int)
         self._last_replan = np.full(M, -self.rule.min_interval)
         nominal_cost = self._state_costs(self.nominal.x[: self.problem.N])[0][:, 0]
         self._state_cost = np.repeat(nominal_cost[None], M, axis=0)  # l(x̄_t) per episode, (M, N)
@@ -149,38 +178,83 @@ class Replanning(OwnPlanner, AffineFeedback):
         excess = self._state_costs(X)[0][:, 0] - self._state_cost[:, t]
         return np.maximum(np.abs(pred_delta), excess) / self._cost_scale
 
-    def _resolve(self, i: int, t: int, x: np.ndarray) -> Replanned:
-        """Episode i's tail problem from the measured state, warm from its nominal re-predicted to
-        first order, and the gains about the new plan."""
-        current = self._plans[i]
-        warm = self._start.predict(current, x, t, K=self._exact_gain(current), G=self._G[i], P=self._P[i])
-        return self._gains_about(self.planner.solve(x, t0=t, warm=warm))
+    def _resolve(self, current: Plan, G: np.ndarray, P: np.ndarray, t: int, x: np.ndarray) -> Replanned:
+        """The tail problem from state x at t, warm from the episode's nominal `current` (its
+        co-state G and cost-to-go Hessian P) re-predicted to first order, and the gains about the
+        new plan."""
+        warm = self._start.predict(current, x, t, K=self._exact_gain(current), G=G, P=P)
+        return replace(self._gains_about(self.planner.solve(x, t0=t, warm=warm)), start=(warm.x, warm.u))
+
+    def _job(self, i: int, t: int, x: np.ndarray) -> Replanned | None:
+        """Episode i's replan from x at t, timed and counted (None if it failed)."""
+        return self._solves.run(i, partial(self._resolve, self._plans[i], self._G[i], self._P[i], t, x))
 
     def _replan(self, i: int, t: int, x: np.ndarray) -> None:
-        done = self._solves.run(i, partial(self._resolve, i, t, x))
-        if done is None:
-            return
+        done = self._job(i, t, x)
+        if done is not None:
+            self._take(i, t, done)
+
+    def _take(self, i: int, t: int, done: Replanned) -> None:
+        """Episode i follows the replanned nominal and its gains from step t on."""
         plan, g = done.plan, done.expansion
         self._plans[i] = plan
         self._x[i, t:], self._u[i, t:], self._K[i, t:] = plan.x[t:], plan.u[t:], done.K[t:]
         self._state_cost[i, t:] = self._state_costs(plan.x[t : self.problem.N])[0][:, 0]
         self._G[i, t:], self._P[i, t:], self._half_P[i, t:] = g.G[t:], g.P[t:], 0.5 * g.P[t:]
+        self._taken[i] += 1
+        if self.recording and done.start is not None:
+            x = done.start[0][plan.t0]  # the state it planned from, exactly
+            record = ReplanRecord(episode=i, t0=plan.t0, x=x, start=done.start, cost=plan.cost)
+            self.records.append(record)
+
+    def _submit(self, i: int, t: int, x: np.ndarray) -> None:
+        """Episode i's replan to take over `take_over` steps on, from the state predicted there."""
+        step = t + self.rule.take_over
+        if step >= self.problem.N:
+            return
+        x_ahead = ahead(self.problem, x, t, steps=step - t, nominal=(self._x[i], self._u[i], self._K[i]))
+        job = partial(self._job, i, step, x_ahead)
+        self._pending[i] = Pending(trigger=t, step=step, ticket=self.executor.submit(job))
+
+    def in_flight(self, episode: int) -> Pending[Replanned | None] | None:
+        """The episode's replan submitted and not yet taken over, if any."""
+        return self._pending.get(episode)
+
+    def _take_over(self, t: int) -> bool:
+        """The pending replans ready at step t take over (a late one re-aligned to t); whether any did."""
+        took = False
+        for i, p in list(self._pending.items()):
+            if t < p.step or not (p.ticket.done() or (self.executor.waits and t == p.step)):
+                continue
+            del self._pending[i]
+            done = p.ticket.result()
+            if done is not None:
+                self._take(i, t, done)
+                self.late[i] += t > p.step
+                took = True
+        return took
 
     def act(self, t: int, X: np.ndarray) -> np.ndarray:
-        """Replan the (finite) episodes whose cost fraction is past the threshold, then the feedback law."""
+        """Replans due now take over; the (finite) episodes whose cost fraction is past the threshold
+        replan (at once, or submitted to take over later); then the feedback law."""
         rule, dx = self.rule, X - self._x[:, t]
+        if self._pending and self._take_over(t):  # their nominals now start here
+            dx = X - self._x[:, t]
         if t > 0 and rule.threshold > 0 and (due := self._fraction(t, X, dx) > rule.threshold).any():
             due &= t - self._last_replan >= rule.min_interval
-            replanned = [int(i) for i in np.flatnonzero(due) if np.isfinite(X[i]).all()]
+            replanned = [
+                int(i) for i in np.flatnonzero(due) if np.isfinite(X[i]).all() and i not in self._pending
+            ]
             for i in replanned:
-                self._replan(i, t, X[i])
+                if rule.take_over:
+                    self._submit(i, t, X[i])
+                else:
+                    self._replan(i, t, X[i])
                 self._last_replan[i] = t
-            if replanned:  # their nominals now start at the measured states
+            if replanned and not rule.take_over:  # their nominals now start at the measured states
                 dx = X - self._x[:, t]
         return self._control(t, dx)
 
     def stats(self) -> PolicyStats:
-        """A replan is a successful re-solve; the failed ones are counted apart."""
-        solves = self._solves
-        replans = solves.attempts - solves.failures
-        return solves.stats(replans, self.nominal.solve_time_s, self.gain_time_s)
+        """A replan is a successful re-solve that took over; the failed ones are counted apart."""
+        return self._solves.stats(self._taken.copy(), self.nominal.solve_time_s, self.gain_time_s)

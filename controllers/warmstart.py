@@ -6,6 +6,10 @@ optimal policy), and the co-state expansion `G + P δx` is its multipliers': the
 multiplier of the gap that ends at x_{k+1} is −(G_{k+1} + P_{k+1} δx_{k+1}) in CasADi's sign.
 Starting the solver there instead of at the nominal itself leaves it only the second-order
 remainder to correct, which roughly halves a replan's iterations.
+
+A replan that takes over k steps after it was triggered plans from where the vehicle will be
+then: `ahead` rolls the applied feedback law out k steps through the noise-free model, the very
+steps the vehicle takes under the current nominal while the replan is solved.
 """
 
 from __future__ import annotations
@@ -17,6 +21,19 @@ import numpy as np
 
 from tpfc.controllers.planner import Plan
 from tpfc.controllers.problem import Problem
+
+
+def ahead(
+    problem: Problem, x: np.ndarray, t: int, *, steps: int, nominal: tuple[np.ndarray, ...]
+) -> np.ndarray:
+    """The state `steps` periods after x_t = x under the feedback law about `nominal` = (x̄ (N+1, n),
+    ū (N, m), K (N, m, n)), on the noise-free model (the plant's own step and clipping)."""
+    x_bar, u_bar, K = nominal
+    X = np.asarray(x, dtype=float)[None]
+    for s in range(t, t + steps):
+        U = problem.clip(u_bar[s] + K[s] @ (X[0] - x_bar[s]))
+        X = problem.step(X, U[None])
+    return X[0]
 
 
 class FirstOrderStart:
