@@ -33,7 +33,7 @@ from tpfc.controllers.batched import batched
 from tpfc.controllers.feedback import AffineFeedback
 from tpfc.controllers.gains import GainComputer, Gains, predicted_change
 from tpfc.controllers.online import OnlineSolves, OwnPlanner
-from tpfc.controllers.planner import Plan, Planner
+from tpfc.controllers.planner import Plan, Planner, PlanningError
 from tpfc.controllers.policy import PolicyStats, planned
 from tpfc.controllers.problem import Problem
 from tpfc.controllers.takeover import Executor, Inline, Pending
@@ -74,6 +74,21 @@ class Replanned:
     @property
     def iterations(self) -> int:
         return self.plan.iterations
+
+
+def cost_gaps(records: list[ReplanRecord], planner: Planner) -> np.ndarray:
+    """|J − J*| / |J*| of each replan's cost J to the cost J* that `planner` (give it a tight
+    tolerance) reaches by a cold solve from the same state, time and primal start; NaN where that
+    solve fails. The magnitude: a replan that found a cheaper optimum than the re-solve is as far
+    from it as one that found a dearer one."""
+    gaps = np.full(len(records), np.nan)
+    for k, r in enumerate(records):
+        try:
+            best = planner.solve(r.x, t0=r.t0, guess=r.start).cost
+        except PlanningError:
+            continue
+        gaps[k] = abs(r.cost - best) / max(abs(best), 1e-12)
+    return gaps
 
 
 class Replanning(OwnPlanner, AffineFeedback):

@@ -12,6 +12,8 @@ import pytest
 from tests.helpers import planned, scenario
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant
+from tpfc.controllers.planner import Planner
+from tpfc.controllers.replanning import cost_gaps
 from tpfc.controllers.warmstart import FirstOrderStart
 
 
@@ -80,3 +82,16 @@ def test_replans_are_timed_with_their_gains_and_counted(method: str) -> None:
     assert stats.solves == int(batch.replans.sum() + stats.replan_failures.sum()) > 0
     assert stats.replan_mean_s == pytest.approx(stats.replan_time_s / stats.solves)
     assert stats.iterations.sum() > 0
+
+
+def test_replans_cost_what_a_cold_tight_re_solve_from_the_same_state_costs() -> None:
+    policy = planned("car-paper", "tpfc-active")
+    policy.recording = True
+    pb = policy.problem
+    batch = run_episodes(pb, policy, ModelPlant(pb, 0.1, 0), range(3))
+    records = policy.records
+    assert len(records) == int(batch.replans.sum()) > 0
+    tight = Planner(pb, policy.planner.solver, tol=1e-10)
+    assert np.all(cost_gaps(records, tight) < 1e-6)
+    dearer = [dataclasses.replace(r, cost=1.01 * r.cost) for r in records[:1]]
+    assert cost_gaps(dearer, tight)[0] == pytest.approx(0.01, rel=1e-4)
