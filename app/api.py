@@ -23,7 +23,7 @@ from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import Scenario, load_scenario
 from tpfc.app.experiments.episode_run import EpisodeRun, NominalPath
 from tpfc.app.experiments.outcomes import Episodes
-from tpfc.app.experiments.runner import batch_json, run_episodes
+from tpfc.app.experiments.runner import batch_json, run_episodes, run_on
 from tpfc.app.experiments.summary import Summary, summary
 from tpfc.app.plants import PLANTS, Plant
 from tpfc.app.plants.model import ModelPlant
@@ -69,7 +69,7 @@ class Nominal:
 
 @dataclass(frozen=True, kw_only=True)
 class MonteCarlo:
-    """Episodes of one method on the noisy model, with the `mc` summary (docs/commands.md).
+    """Episodes of one method on the noisy model or in PyBullet, with the `mc` summary (docs/commands.md).
 
     Attributes:
         scenario: The scenario's name.
@@ -77,8 +77,10 @@ class MonteCarlo:
         eps: The noise level ε.
         seed: The seed: episode k draws its noise from the stream (seed, k).
         replan: Whether T-PFC and T-LQR were allowed to replan.
+        plant: `model` or `physics`: where the episodes ran.
         summary: The robust statistics of the batch: median cost with its bootstrap interval,
-            means, rates with Wilson intervals (`summary.cost_median`, `summary.goal_rate`, …).
+            means, rates with Wilson intervals (`summary.cost_median`, `summary.goal_rate`, …),
+            the online solves per episode and the failed ones.
         episodes: Every episode's trajectory, applied controls, cost and outcome.
         nominal: The nominal the policy planned first.
         nominal_reaches_goal: Whether that nominal ends within the goal tolerance.
@@ -90,6 +92,7 @@ class MonteCarlo:
     eps: float
     seed: int
     replan: bool
+    plant: Plant
     summary: Summary
     episodes: Episodes
     nominal: Plan
@@ -102,6 +105,7 @@ class MonteCarlo:
             "scenario": self.scenario,
             "seed": self.seed,
             "replan": self.replan,
+            "plant": self.plant,
             "nominal_cost": self.nominal.cost,
             "nominal_reaches_goal": self.nominal_reaches_goal,
         }
@@ -171,11 +175,14 @@ def monte_carlo(
     seed: int = 0,
     progress: bool = False,
     replan: bool = True,
+    plant: Plant = "model",
 ) -> MonteCarlo:
-    """Run a batch of closed-loop episodes of one method on the noisy model (`tpfc mc`).
+    """Run a batch of closed-loop episodes of one method on the noisy model or in PyBullet (`tpfc mc`).
 
-    The model plant adds process noise ε √dt ω_t to each step. Every method draws the same noise
-    for a seed, episode by episode, so two methods' batches are paired.
+    The model plant adds process noise ε √dt ω_t to each step; the physics plant adds actuator
+    noise ε σ ξ_t to each control and runs the episodes one after the other on one PyBullet world.
+    Every method draws the same noise for a seed, episode by episode, so two methods' batches are
+    paired.
 
     Args:
         scenario: A `Scenario`, a bundled scenario's name or the path to a TOML file.
@@ -187,20 +194,22 @@ def monte_carlo(
         progress: Show a progress bar.
         replan: `False` keeps T-PFC and T-LQR on their own nominal (the closed loop the theory
             speaks of); iLQG and NMPC are the same either way.
+        plant: `model` (the planning model with process noise) or `physics` (PyBullet).
 
     Returns:
         The batch and its summary statistics.
 
     Raises:
-        ValueError: An unknown method or scenario, or a negative ε.
+        ValueError: An unknown method, scenario or plant, or a negative ε.
         GuessError: No initial guess was found.
         PlanningError: The nominal could not be planned.
     """
+    if plant not in PLANTS:
+        raise ValueError(f"plant: expected one of {', '.join(PLANTS)}, got {plant!r}")
     sc = _scenario(scenario)
     start = time.perf_counter()
     policy = planned_policy(sc, method, scenario_guess(sc), replan=replan)
-    plant = ModelPlant(sc.problem, eps, seed)
-    batch = run_episodes(sc.problem, policy, plant, range(runs), progress=progress)
+    batch = run_on(sc, policy, range(runs), plant=plant, eps=eps, seed=seed, progress=progress)
     nominal = policy.nominal
     return MonteCarlo(
         scenario=sc.name,
@@ -208,6 +217,7 @@ def monte_carlo(
         eps=eps,
         seed=seed,
         replan=replan,
+        plant=plant,
         summary=summary(batch),
         episodes=batch,
         nominal=nominal,

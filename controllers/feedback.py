@@ -61,6 +61,7 @@ class AffineFeedback:
         return PolicyStats(
             replans=none,
             replan_failures=none.copy(),
+            online_solves=none.copy(),
             plan_time_s=self.nominal.solve_time_s,
             gain_time_s=self.gain_time_s,
         )

@@ -67,11 +67,16 @@ class NMPC(OwnPlanner):
                 U[i] = previous.u[t]
                 continue
             if t > 0 or not np.allclose(x, x_start, rtol=0, atol=1e-9):
-                plan = self._solves.run(i, partial(self._solve, x, t, previous))
+                plan = self._solves.run(i, partial(self._solve, x, t, previous), short=self._short)
                 if plan is not None:  # a failed solve keeps the previous plan's control for this step
                     self._plans[i] = plan
             U[i] = self._plans[i].u[t]
         return self.problem.clip(U)
+
+    def _short(self, plan: Plan) -> bool:
+        """A solve that stopped short of an optimum (Ipopt's acceptable level): its control is used,
+        and the solve is counted as failed."""
+        return not plan.optimal
 
     def cost_fraction(self, t: int, X: np.ndarray) -> np.ndarray | None:
         """NMPC re-solves every step: no replanning rule."""

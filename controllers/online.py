@@ -36,8 +36,11 @@ class OnlineSolves:
         self.iterations = np.zeros(episodes, dtype=int)
         self.time_s = 0.0
 
-    def run(self, episode: int, solve: Callable[[], S]) -> S | None:
-        """One solve for an episode, timed; None if it failed."""
+    def run(
+        self, episode: int, solve: Callable[[], S], *, short: Callable[[S], bool] | None = None
+    ) -> S | None:
+        """One solve for an episode, timed; None if it failed. A solve that returns a usable plan
+        `short` of an optimum (Ipopt's acceptable level) is returned and counted as failed."""
         start = time.perf_counter()
         self.attempts[episode] += 1
         try:
@@ -48,6 +51,8 @@ class OnlineSolves:
         finally:
             self.time_s += time.perf_counter() - start
         self.iterations[episode] += plan.iterations
+        if short is not None and short(plan):
+            self.failures[episode] += 1
         return plan
 
     def stats(self, replans: np.ndarray, plan_time_s: float, gain_time_s: float = 0.0) -> PolicyStats:
@@ -55,6 +60,7 @@ class OnlineSolves:
         return PolicyStats(
             replans=replans,
             replan_failures=self.failures.copy(),
+            online_solves=self.attempts.copy(),
             plan_time_s=plan_time_s,
             gain_time_s=gain_time_s,
             replan_time_s=self.time_s,

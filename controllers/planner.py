@@ -39,6 +39,7 @@ from tpfc.controllers.problem import Problem
 from tpfc.controllers.transcription import Transcription
 
 ACCEPTED = (SUCCEEDED, ACCEPTABLE)
+TOL = 1e-8  # every solve's tolerance unless the planner is given another
 WARM_MAX_ITER = 25  # a warm re-solve still running after this many iterations restarts cold (docstring)
 
 
@@ -88,7 +89,7 @@ class Planner:
         problem: Problem,
         solver: str = DEFAULT_SOLVER,
         *,
-        tol: float = 1e-8,
+        tol: float = TOL,
         max_iter: int = 3000,
         options: Options | None = None,
         warm_max_iter: int = WARM_MAX_ITER,

@@ -20,7 +20,8 @@ class PolicyStats:
     """A policy's counters after a batch: per-episode arrays (M,) and its solver times in seconds."""
 
     replans: np.ndarray
-    replan_failures: np.ndarray
+    replan_failures: np.ndarray  # online solves that did not succeed (any status but success)
+    online_solves: np.ndarray  # NLP solves made online, failed ones included (iLQG: none)
     plan_time_s: float = 0.0  # the nominal's solve (iLQG: its whole optimisation)
     gain_time_s: float = 0.0  # the feedback gains about the nominal
     replan_time_s: float = 0.0  # online solves: replans (T-PFC, T-LQR) or every step (NMPC)

@@ -230,3 +230,8 @@ class RTI(NMPC):
 
     def _solve(self, x: np.ndarray, t: int, previous: Plan) -> Plan:
         return self.sqp.step(previous, x, t)
+
+    def _short(self, plan: Plan) -> bool:
+        """A real-time iteration is one SQP step, never an optimum by design: only a QP that fails
+        outright counts as a failed solve."""
+        return False

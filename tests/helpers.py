@@ -19,6 +19,7 @@ import numpy as np
 from tpfc.app.domain.initial_guess import scenario_guess
 from tpfc.app.domain.methods import planned_policy
 from tpfc.app.domain.scenarios import Scenario, load_scenario
+from tpfc.app.experiments.outcomes import Episodes
 from tpfc.controllers.costs import Cost
 from tpfc.controllers.models import make_model
 from tpfc.controllers.problem import Problem
@@ -100,3 +101,28 @@ def strict_load(text: str) -> object:
         raise ValueError(f"non-standard JSON token {token}")
 
     return json.loads(text, parse_constant=refuse)
+
+
+def fabricated(
+    costs: list[float],
+    *,
+    collided: bool = False,
+    keys: list[tuple[int, int]] | None = None,
+    failures: list[int] | None = None,
+) -> Episodes:
+    """Episodes with these costs for a store (keys (0, k) unless given): none diverged or replanned,
+    each with one online solve (`failures`: how many of them failed) and a one-point trajectory."""
+    n = len(costs)
+    return Episodes(
+        keys=keys or [(0, k) for k in range(n)],
+        cost=np.array(costs, dtype=float),
+        collided=np.full(n, collided),
+        reached=np.ones(n, bool),
+        diverged=np.zeros(n, bool),
+        replans=np.zeros(n, int),
+        online_solves=np.ones(n, int),
+        solver_failures=np.array(failures or [0] * n, dtype=int),
+        x=np.zeros((n, 1, 2)),
+        u=np.zeros((n, 1, 1)),
+        online_s=0.0,
+    )

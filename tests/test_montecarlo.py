@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.conftest import planned, scenario
+from tests.helpers import planned, scenario
 from tpfc.app.domain.initial_guess import Guess
 from tpfc.app.domain.methods import make_policy
 from tpfc.app.experiments.runner import batch_json, run_episodes

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from tests.helpers import strict_load
 from tpfc.app.experiments.outcomes import Outcomes
 from tpfc.app.experiments.statistics import (
     gap_slopes,
@@ -23,15 +24,6 @@ from tpfc.app.experiments.summary import summary
 from tpfc.app.runtime.jsonio import write_json
 
 
-def strict_load(text: str) -> object:
-    """json.loads that refuses NaN and ±Infinity tokens, as a strict JSON reader does."""
-
-    def refuse(token: str) -> None:
-        raise ValueError(f"non-standard JSON token {token}")
-
-    return json.loads(text, parse_constant=refuse)
-
-
 def outcomes(costs: np.ndarray, reached: np.ndarray | None = None) -> Outcomes:
     """Episodes with these costs, a NaN one diverged, none collided nor replanned."""
     n = costs.size
@@ -42,6 +34,8 @@ def outcomes(costs: np.ndarray, reached: np.ndarray | None = None) -> Outcomes:
         reached=np.zeros(n, bool) if reached is None else reached,
         diverged=np.isnan(costs),
         replans=np.zeros(n, int),
+        online_solves=np.zeros(n, int),
+        solver_failures=np.zeros(n, int),
     )
 
 

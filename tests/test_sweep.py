@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.helpers import fabricated
 from tpfc.app.experiments.analysis import fingerprint, table
-from tpfc.app.experiments.outcomes import Episodes
 from tpfc.app.experiments.query import Query
 from tpfc.app.experiments.store import Store
 from tpfc.app.experiments.sweep import parse_grid, plan_units, sweep
@@ -31,25 +31,6 @@ def stored(path: Path) -> int:
             return int(db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0])
     except sqlite3.OperationalError:  # created but no table yet
         return 0
-
-
-def fabricated(
-    costs: list[float], *, collided: bool = False, keys: list[tuple[int, int]] | None = None
-) -> Episodes:
-    """Episodes with these costs (keys (0, k) unless given), for the store: none diverged or
-    replanned, each with a one-point trajectory."""
-    n = len(costs)
-    return Episodes(
-        keys=keys or [(0, k) for k in range(n)],
-        cost=np.array(costs, dtype=float),
-        collided=np.full(n, collided),
-        reached=np.ones(n, bool),
-        diverged=np.zeros(n, bool),
-        replans=np.zeros(n, int),
-        x=np.zeros((n, 1, 2)),
-        u=np.zeros((n, 1, 1)),
-        online_s=0.0,
-    )
 
 
 def start_sweep(path: Path) -> subprocess.Popen:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tpfc.app.plants import PLANTS
 from tpfc.app.runtime.jsonio import write_json
 
 if TYPE_CHECKING:
@@ -52,6 +53,17 @@ def no_replan_option(s: argparse.ArgumentParser) -> None:
         "--no-replan",
         action="store_true",
         help="T-PFC and T-LQR never replan: each feedback about its own nominal (NMPC re-solves anyway)",
+    )
+
+
+def plant_option(s: argparse.ArgumentParser) -> None:
+    s.add_argument(
+        "--plant",
+        choices=PLANTS,
+        default="model",
+        help="model: the noisy planning model, the episodes in lockstep; physics: PyBullet with the "
+        "scenario's actuator noise ε·σ, friction and drag, the episodes one after the other on one "
+        "DIRECT client per process (default: %(default)s)",
     )
 
 

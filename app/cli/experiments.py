@@ -9,6 +9,7 @@ from pathlib import Path
 
 from tpfc.app.cli.common import (
     no_replan_option,
+    plant_option,
     scenario_of,
     solver_option,
     with_null_count,
@@ -43,6 +44,8 @@ def cmd_sweep(args: argparse.Namespace) -> None:
             progress=progress,
             replan=not args.no_replan,
             noise=args.noise,
+            plant=args.plant,
+            tol=args.tol,
         )
     except KeyboardInterrupt:
         from tpfc.app.experiments.store import Store
@@ -71,7 +74,15 @@ def cmd_bench(args: argparse.Namespace) -> None:
     from tpfc.app.experiments.bench import bench
 
     sc, methods = scenario_of(args), args.methods.split(",")
-    result = bench(sc, methods, runs=args.runs, eps=args.eps, seed=args.seed, replan=not args.no_replan)
+    result = bench(
+        sc,
+        methods,
+        runs=args.runs,
+        eps=args.eps,
+        seed=args.seed,
+        replan=not args.no_replan,
+        plant=args.plant,
+    )
     write_json_to(args.json, with_null_count(result.to_json()))
 
 
@@ -91,10 +102,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument(
         "--noise",
         choices=("antithetic", "independent"),  # experiments.sweep.NOISES, without importing it here
-        default="antithetic",
         help="antithetic: episodes 2k, 2k+1 draw ω and −ω (the mean gaps lose their odd terms; "
-        "--runs even); independent: a stream per episode, as mc (default: %(default)s)",
+        "--runs even); independent: a stream per episode, as mc (default: antithetic on the model, "
+        "independent on the physics plant, which has no antithetic draws)",
     )
+    s.add_argument(
+        "--tol",
+        type=float,
+        help="the tolerance of every solve of the sweep — the nominal, the replans, NMPC's steps — "
+        "instead of the scenario's [solver] tol (default: the planner's 1e-8); the fingerprint's "
+        "smallest-noise sweeps use 1e-11, since their gaps approach the solves' own accuracy. A "
+        "store holds one tolerance; the JSON's floor is |J(tol) − J(tol/1000)| of the nominal",
+    )
+    plant_option(s)
     no_replan_option(s)
     s.set_defaults(func=cmd_sweep)
 
@@ -102,9 +122,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("scenario")
     solver_option(s)
     s.add_argument("--methods", default="tpfc,tpfc-active,tlqr,ilqg,nmpc")
-    s.add_argument("--runs", type=int, default=20, help="model episodes per method for the cost statistics")
+    s.add_argument("--runs", type=int, default=20, help="episodes per method for the cost statistics")
     s.add_argument("--eps", type=float, default=0.05)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--json", type=Path)
     no_replan_option(s)
+    plant_option(s)
     s.set_defaults(func=cmd_bench)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from tpfc.app.cli.common import (
     no_replan_option,
+    plant_option,
     scenario_of,
     solver_option,
     warn_missed_goal,
@@ -80,6 +81,7 @@ def cmd_mc(args: argparse.Namespace) -> None:
         seed=args.seed,
         progress=progress,
         replan=not args.no_replan,
+        plant=args.plant,
     )
     nom = mc.nominal
     warn_missed_goal(sc, nom.x)
@@ -88,6 +90,8 @@ def cmd_mc(args: argparse.Namespace) -> None:
         f"{' no replanning' if args.no_replan else ''}: {mc.summary.describe()}; "
         f"nominal {nom.cost:.6g}, {mc.wall_time_s:.2f} s"
     )
+    if (note := mc.summary.failure_note()) is not None:
+        print(f"warning: {args.method}: {note}")
     write_json_to(args.json, with_null_count(mc.to_json()))
     if args.plot:
         title = f"{sc.name}: {args.method}, ε = {args.eps}"
@@ -108,7 +112,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--plot", type=Path, help="write a PNG of the path and controls here")
     s.set_defaults(func=cmd_plan)
 
-    s = sub.add_parser("mc", help="Monte Carlo episodes on the noisy model")
+    s = sub.add_parser("mc", help="Monte Carlo episodes on the noisy model or in PyBullet")
     s.add_argument("scenario")
     solver_option(s)
     s.add_argument("--method", choices=METHODS, default="tpfc")
@@ -118,4 +122,5 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--json", type=Path)
     s.add_argument("--plot", type=Path, help="PNG of nominal and closed-loop paths")
     no_replan_option(s)
+    plant_option(s)
     s.set_defaults(func=cmd_mc)

@@ -83,7 +83,10 @@ def _planner(sc: Scenario) -> Planner:
     """The scenario's planner, on its `[solver]` backend."""
     from tpfc.controllers.planner import Planner
 
-    return Planner(sc.problem, sc.spec.solver.name)
+    solver = sc.spec.solver
+    if solver.tol is None:  # the planner's own tolerance
+        return Planner(sc.problem, solver.name)
+    return Planner(sc.problem, solver.name, tol=solver.tol)
 
 
 def _tpfc(variant: Variant) -> Factory:

@@ -128,6 +128,7 @@ class SolverSection(Strict):
     the one benchmarks/solvers.py picked. `tpfc … --solver S` overrides it (`with_solver`)."""
 
     name: str = DEFAULT_SOLVER
+    tol: Positive | None = None  # every solve's tolerance (None: the planner's, 1e-8); `sweep --tol`
 
     @field_validator("name")
     @classmethod

@@ -265,7 +265,7 @@ def with_solver(sc: Scenario, solver: str) -> Scenario:
     """The scenario planned by another backend (what `--solver` sets); an unknown name is an error
     naming those offered."""
     try:
-        section = SolverSection(name=solver)
+        section = SolverSection(name=solver, tol=sc.spec.solver.tol)
     except ValidationError as err:
         raise ScenarioError(f"solver: {err.errors()[0]['msg']}") from err
     # the backend does not change the problem: the new scenario shares the one built already

@@ -21,6 +21,17 @@ The slope is the least-squares slope of log |gap| against log ε over the grid's
 interval is a percentile bootstrap that resamples the noise streams jointly for all ε and all
 methods (`statistics.gap_slopes`), so it carries the correlation across ε and is paired.
 
+Antithetic pairs cancel the odd terms of the *mean* gap by design, T-PFC's ε³ among them: the
+mean gap's slope says nothing of the order of the gap itself. `episode_gaps` measures that: per ε
+the **median over paired episodes of |J_method − J_NMPC|**, and its log-log slope with a bootstrap
+interval over episodes (pairs), jointly across ε — 3 for T-PFC, whose leading error term is odd in
+the noise, 2 for a law whose gains are wrong at first order. Like the states' separation it needs
+no clean rule: a lost episode ranks worst.
+
+Both leave out the episodes where the reference itself failed a solve (a failed NMPC step reuses
+the previous control: its cost is not the reference's), and say how many: the mean gap at each ε,
+the per-episode gaps every ε of a stream (so that its bootstrap stays paired across ε).
+
 A store of antithetic episodes (`tpfc.app.plants.model`; the sweep's default) is read in pairs: an episode
 is clean only with its mirror, and every bootstrap — the medians', the ratios', the slopes' —
 resamples pairs, since the two episodes of a pair are not independent. A `Selection` restricts
@@ -36,7 +47,7 @@ import numpy as np
 
 from tpfc.app.experiments.outcomes import Key, Outcomes
 from tpfc.app.experiments.query import Query, groups
-from tpfc.app.experiments.statistics import Slope, gap_slopes, paired_ratio
+from tpfc.app.experiments.statistics import Interval, Slope, gap_slopes, median_slopes, paired_ratio
 from tpfc.app.experiments.summary import PairedRatio, Summary, summary
 
 
@@ -59,7 +70,7 @@ class Row:
         return out
 
 
-def _paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray, list[Key]]:
+def paired(a: Outcomes, b: Outcomes) -> tuple[np.ndarray, np.ndarray, list[Key]]:
     """The costs of the episodes (seed, episode) both have, in one order, and their keys."""
     where = {k: i for i, k in enumerate(b.keys)}
     ia = np.array([i for i, k in enumerate(a.keys) if k in where], dtype=int)
@@ -76,7 +87,7 @@ def table(q: Query) -> list[Row]:
         for eps, o in sorted(q.read(method).items()):
             ratio = None
             if method != q.reference and eps in ref:
-                mine, theirs, keys = _paired(o, ref[eps])
+                mine, theirs, keys = paired(o, ref[eps])
                 if mine.size:
                     value, ci = paired_ratio(mine, theirs, groups=groups(q.store, keys))
                     ratio = PairedRatio(value=value, ci=ci, runs=int(mine.size))
@@ -105,7 +116,78 @@ def fingerprint(q: Query) -> dict[str, Slope]:
             cols = [column[k] for k in o.keys]
             cost[i, cols] = o.cost
             kept[i, cols] = np.isfinite(o.cost) & ~o.diverged & ~(o.collided & q.selection.collision_free)
+            if method == q.reference:
+                kept[i, cols] &= ~failed(o)
         costs[method], clean = cost, clean & kept
     with np.errstate(invalid="ignore"):
         diffs = {m: costs[m] - costs[q.reference] for m in q.methods if m != q.reference}
     return gap_slopes(grid, diffs, clean, groups=groups(q.store, streams))
+
+
+def failed(o: Outcomes) -> np.ndarray:
+    """The episodes in which a solve failed (counts a store did not record: none)."""
+    return np.asarray(o.solver_failures, dtype=float) > 0
+
+
+def reference_failures(q: Query) -> np.ndarray:
+    """Per ε of the fingerprint's grid, the reference's episodes with a failed solve (left out)."""
+    data, grid = q.shared_grid()
+    return np.array([int(failed(data[q.reference][e]).sum()) for e in grid], dtype=int)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeGaps:
+    """One method's per-episode gap to the reference over the grid (module docstring)."""
+
+    slope: float
+    ci: Interval
+    eps: np.ndarray
+    median_abs_gap: np.ndarray  # per ε
+    median_ci: np.ndarray  # (E, 2)
+    episodes: int  # paired episodes at every ε, the same for every method
+    reference_failed: int  # episodes left out: the reference failed a solve at some ε
+
+
+def episode_gaps(q: Query) -> dict[str, EpisodeGaps]:
+    """Per method other than the reference, the median over paired episodes of |J − J_ref| per ε
+    and its slope, on the episodes every method holds at every ε > 0 of the grid (whole antithetic
+    pairs), less those where the reference failed a solve. {} without the reference."""
+    data, grid = q.shared_grid()
+    if not grid:
+        return {}
+    keys = set.intersection(*(set(d[e].keys) for d in data.values() for e in grid))
+    ref = data[q.reference]
+    lost = {k for e in grid for k, bad in zip(ref[e].keys, failed(ref[e]), strict=True) if bad}
+    if q.store.noise() == "antithetic":  # a pair is kept whole or not at all
+        keys = {(s, e) for s, e in keys if (s, e ^ 1) in keys}
+        lost |= {(s, e ^ 1) for s, e in lost}
+    order = sorted(keys - lost)
+    if not order:
+        return {}
+    cost = {m: _costs(data[m], grid, order) for m in q.methods}
+    out = {}
+    for m in q.methods:
+        if m == q.reference:
+            continue
+        with np.errstate(invalid="ignore"):  # a lost episode's NaN ranks worst in the median
+            gaps = np.abs(cost[m] - cost[q.reference])
+        fit, intervals = median_slopes(grid, gaps, groups=groups(q.store, order))
+        out[m] = EpisodeGaps(
+            slope=fit.slope,
+            ci=fit.ci,
+            eps=fit.eps,
+            median_abs_gap=fit.gap,
+            median_ci=intervals,
+            episodes=len(order),
+            reference_failed=len(keys & lost),
+        )
+    return out
+
+
+def _costs(by_eps: dict[float, Outcomes], grid: list[float], order: list[Key]) -> np.ndarray:
+    """The costs (E, K) of the episodes `order` at each ε of the grid."""
+    rows = []
+    for e in grid:
+        where = {k: i for i, k in enumerate(by_eps[e].keys)}
+        rows.append(by_eps[e].cost[[where[k] for k in order]])
+    return np.array(rows)

@@ -2,8 +2,9 @@
 
 For each method: compiling the solver, planning the nominal, the gains, the online time per
 control step of a single vehicle (one episode, as a robot would run it), and a batch of
-Monte Carlo episodes on the model for the cost statistics (`statistics.summary`, and the median
-paired with NMPC's on the same noise). `total_s` is one vehicle's whole run: plan + gains + N
+Monte Carlo episodes on the model (or with `plant="physics"` in PyBullet) for the cost statistics
+(`summary.summary`, the online solves and failed ones among them, and the median paired with
+NMPC's on the same noise). `total_s` is one vehicle's whole run: plan + gains + N
 online steps (the paper's Table I measure), without the one-off compile. `nominal_cost` and
 `converged` say whether the method's own nominal is the optimum, which a cost gap presumes.
 
@@ -29,10 +30,10 @@ import numpy as np
 from tpfc.app.domain.initial_guess import Guess, scenario_guess
 from tpfc.app.domain.methods import REFERENCE, make_policy
 from tpfc.app.domain.scenarios import Scenario
-from tpfc.app.experiments.runner import run_episodes
+from tpfc.app.experiments.runner import run_on
 from tpfc.app.experiments.statistics import Interval, paired_ratio
 from tpfc.app.experiments.summary import Summary, summary, with_interval
-from tpfc.app.plants.model import ModelPlant
+from tpfc.app.plants import Plant
 from tpfc.controllers.ilqg import CONVERGED as ILQG_CONVERGED
 
 HEADLINE = (REFERENCE.name, "tpfc")  # the paper's Table I ratio: NMPC's total time over T-PFC's
@@ -121,6 +122,7 @@ class Bench:
     runs: int
     seed: int
     replan: bool
+    plant: Plant
     guess_s: float
     methods: dict[str, BenchRow]
 
@@ -140,6 +142,7 @@ class Bench:
             "runs": self.runs,
             "seed": self.seed,
             "replan": self.replan,
+            "plant": self.plant,
             "guess_s": self.guess_s,
             "methods": {m: r.to_json() for m, r in self.methods.items()},
         }
@@ -152,20 +155,30 @@ class Bench:
         return out
 
 
-def _time(
-    sc: Scenario, method: str, *, guess: Guess, runs: int, eps: float, seed: int, replan: bool
-) -> BenchRow:
+@dataclass(frozen=True, kw_only=True)
+class Setup:
+    """What every method of a bench runs: its episodes, noise, seed, replanning and plant."""
+
+    runs: int
+    eps: float
+    seed: int
+    replan: bool
+    plant: Plant
+
+
+def _time(sc: Scenario, method: str, guess: Guess, setup: Setup) -> BenchRow:
     """One method's row: compile, plan, one vehicle's episode 0, then the batch."""
     pb = sc.problem
     start = time.perf_counter()
-    policy = make_policy(sc, method, guess, replan=replan)
+    runs, plant, eps, seed = setup.runs, setup.plant, setup.eps, setup.seed
+    policy = make_policy(sc, method, guess, replan=setup.replan)
     policy.build()  # compile now, so that plan_s is the solve alone
     build_s = time.perf_counter() - start
     policy.plan(pb.x0)
-    single = run_episodes(pb, policy, ModelPlant(pb, eps, seed), [0])
+    single = run_on(sc, policy, [0], plant=plant, eps=eps, seed=seed)
     feedback_s = (single.online_s - policy.stats().replan_time_s) / pb.N
     start = time.perf_counter()
-    batch = run_episodes(pb, policy, ModelPlant(pb, eps, seed), range(runs))
+    batch = run_on(sc, policy, range(runs), plant=plant, eps=eps, seed=seed)
     mc_s = time.perf_counter() - start
     stats, nominal = policy.stats(), policy.nominal
     timing = Timing(
@@ -202,11 +215,19 @@ def _against(row: BenchRow, reference: BenchRow) -> AgainstReference:
 
 
 def bench(
-    sc: Scenario, methods: list[str], *, runs: int, eps: float, seed: int, replan: bool = True
+    sc: Scenario,
+    methods: list[str],
+    *,
+    runs: int,
+    eps: float,
+    seed: int,
+    replan: bool = True,
+    plant: Plant = "model",
 ) -> Bench:
     """Time each method on `sc` and print the table."""
     guess = scenario_guess(sc)
-    rows = {m: _time(sc, m, guess=guess, runs=runs, eps=eps, seed=seed, replan=replan) for m in methods}
+    setup = Setup(runs=runs, eps=eps, seed=seed, replan=replan, plant=plant)
+    rows = {m: _time(sc, m, guess, setup) for m in methods}
     if REFERENCE.name in rows:
         reference = rows[REFERENCE.name]
         rows = {
@@ -214,7 +235,14 @@ def bench(
             for m, r in rows.items()
         }
     out = Bench(
-        scenario=sc.name, eps=eps, runs=runs, seed=seed, replan=replan, guess_s=guess.time_s, methods=rows
+        scenario=sc.name,
+        eps=eps,
+        runs=runs,
+        seed=seed,
+        replan=replan,
+        plant=plant,
+        guess_s=guess.time_s,
+        methods=rows,
     )
     print_bench(out)
     return out
@@ -224,13 +252,13 @@ def print_bench(out: Bench) -> None:
     """The table of a `bench` result: times, the median cost with its 95 % bootstrap interval, and
     the paired ratio of medians to NMPC's with its interval."""
     print(
-        f"{out.scenario}: ε = {out.eps}, {out.runs} model episodes, "
+        f"{out.scenario}: ε = {out.eps}, {out.runs} {out.plant} episodes, "
         f"{'replanning' if out.replan else 'no replanning'}, guess {out.guess_s:.2f} s"
     )
     print(
         f"{'method':12s} {'total s':>8s} {'build s':>8s} {'plan s':>8s} {'gains ms':>9s} "
         f"{'online ms/step':>15s} {'+replans ms/step':>17s} {'MC s':>7s} {'nominal':>11s} {'conv':>5s} "
-        f"{'median cost [95% CI]':>34s} {'/ nmpc median [95% CI]':>30s} {'replans':>8s}"
+        f"{'median cost [95% CI]':>34s} {'/ nmpc median [95% CI]':>30s} {'replans':>8s} {'solves':>8s}"
     )
     for method, r in out.methods.items():
         t, s, a = r.timing, r.summary, r.against
@@ -240,8 +268,12 @@ def print_bench(out: Bench) -> None:
             f"{t.gain_s * 1e3:9.2f} {t.online_per_step_s * 1e3:15.4f} "
             f"{t.online_per_step_replans_s * 1e3:17.4f} {t.mc_s:7.2f} "
             f"{r.nominal_cost:11.6g} {'yes' if r.converged else 'NO':>5s} "
-            f"{with_interval(s.cost_median, s.cost_median_ci):>34s} {ratio:>30s} {s.replans_mean:8.2f}"
+            f"{with_interval(s.cost_median, s.cost_median_ci):>34s} {ratio:>30s} {s.replans_mean:8.2f} "
+            f"{s.online_solves_mean:8.2f}"
         )
+    for method, r in out.methods.items():
+        if (note := r.summary.failure_note()) is not None:
+            print(f"warning: {method}: {note}")
     if out.headline is not None:
         nmpc, tpfc = out.headline
         print(f"NMPC / T-PFC total time: {nmpc.timing.total_s / tpfc.timing.total_s:.1f}x")

@@ -2,7 +2,8 @@
 
 `Outcomes` is what the statistics read: per episode, in one order, its key (seed, episode) —
 the noise stream it drew, the same for every method — its incurred cost (NaN where it was not
-finite: a diverged episode), whether it collided, reached the goal or diverged, and its replans.
+finite: a diverged episode), whether it collided, reached the goal or diverged, its replans, the
+NLP solves its method made online and how many of those did not succeed.
 `Episodes` is a batch the runner just ran: the same record with the trajectories and the time
 the policy spent online. A store reads `Outcomes` back and writes `Episodes`.
 """
@@ -27,6 +28,8 @@ class Outcomes:
     reached: np.ndarray
     diverged: np.ndarray
     replans: np.ndarray
+    online_solves: np.ndarray  # NaN where not recorded (a store written before they were)
+    solver_failures: np.ndarray  # any status but success; NaN where not recorded
 
     @property
     def episodes(self) -> np.ndarray:
@@ -42,6 +45,8 @@ class Outcomes:
             reached=self.reached[keep],
             diverged=self.diverged[keep],
             replans=self.replans[keep],
+            online_solves=self.online_solves[keep],
+            solver_failures=self.solver_failures[keep],
         )
 
 
@@ -68,6 +73,8 @@ def join(parts: Sequence[Episodes]) -> Episodes:
         reached=joined("reached"),
         diverged=joined("diverged"),
         replans=joined("replans"),
+        online_solves=joined("online_solves"),
+        solver_failures=joined("solver_failures"),
         x=joined("x"),
         u=joined("u"),
         online_s=sum(p.online_s for p in parts),

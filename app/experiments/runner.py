@@ -16,9 +16,12 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm import tqdm
 
-from tpfc.app.experiments.outcomes import Episodes, Key
+from tpfc.app.domain.scenarios import Scenario
+from tpfc.app.experiments.outcomes import Episodes, Key, join
 from tpfc.app.experiments.summary import Summary
-from tpfc.controllers.policy import BatchPlant, Policy
+from tpfc.app.plants import Plant
+from tpfc.app.plants.model import ModelPlant
+from tpfc.controllers.policy import BatchPlant, Policy, PolicyStats
 from tpfc.controllers.problem import Problem
 
 
@@ -49,9 +52,36 @@ def run_episodes(
         U,
         keys=[(plant.seed, int(e)) for e in episodes],
         collided=plant.collided(np.nan_to_num(X, nan=np.inf)),
-        replans=policy.stats().replans,
+        stats=policy.stats(),
         online_s=online,
     )
+
+
+def run_on(
+    sc: Scenario,
+    policy: Policy,
+    episodes: Sequence[int],
+    *,
+    plant: Plant,
+    eps: float,
+    seed: int,
+    antithetic: bool = False,
+    progress: bool = False,
+) -> Episodes:
+    """Episodes of a planned policy on the scenario's noisy model, in lockstep, or on its PyBullet
+    world, one after the other on this process's one client (`plants.physics.process_plant`);
+    either way episode k draws the stream (seed, k), whichever method runs it. The physics plant's
+    actuator noise is independent per episode (no antithetic pairs)."""
+    if plant == "model":
+        world = ModelPlant(sc.problem, eps, seed, antithetic)
+        return run_episodes(sc.problem, policy, world, episodes, progress=progress)
+    if antithetic:
+        raise ValueError("the physics plant draws independent actuator noise: no antithetic pairs")
+    from tpfc.app.plants.physics import process_plant  # PyBullet only when asked for
+
+    one = process_plant(sc, eps, seed)
+    alone = tqdm(episodes, desc=policy.name, disable=not progress, leave=False)
+    return join([run_episodes(sc.problem, policy, one, [e]) for e in alone])
 
 
 def evaluate(
@@ -61,10 +91,11 @@ def evaluate(
     *,
     keys: list[Key],
     collided: np.ndarray,
-    replans: np.ndarray,
+    stats: PolicyStats,
     online_s: float,
 ) -> Episodes:
-    """Costs, goal and divergence of recorded trajectories (from this runner or a MAVLink vehicle)."""
+    """Costs, goal and divergence of recorded trajectories (from this runner or a MAVLink vehicle),
+    with the policy's replans and online solves."""
     N = problem.N
     diverged = ~np.all(np.isfinite(X), axis=(1, 2))
     with np.errstate(all="ignore"):  # diverged rows hold NaN/inf; they are masked below
@@ -78,7 +109,9 @@ def evaluate(
         collided=np.asarray(collided, dtype=bool),
         reached=(problem.goal_distance(X[:, N]) < problem.goal_tolerance) & ~diverged,
         diverged=diverged,
-        replans=np.asarray(replans),
+        replans=np.asarray(stats.replans),
+        online_solves=np.asarray(stats.online_solves),
+        solver_failures=np.asarray(stats.replan_failures),
         online_s=online_s,
     )
 

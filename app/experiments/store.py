@@ -2,6 +2,11 @@
 
 The primary key (scenario, method, eps, seed, episode) makes every write idempotent, so a sweep
 killed at any point and run again skips what is stored and never writes an episode twice.
+
+A store holds one scenario version, one noise scheme, one plant and one planner tolerance
+(`SETTINGS`): resuming it with another is refused, naming both. The per-episode counts of online
+solves and failed ones were added later: a store without their columns gains them when opened,
+its old episodes reading as not recorded (NULL).
 """
 
 from __future__ import annotations
@@ -15,16 +20,19 @@ import numpy as np
 
 from tpfc.app.domain.methods import find_method
 from tpfc.app.experiments.outcomes import Episodes, Outcomes
+from tpfc.controllers.planner import TOL
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS episodes (
     scenario TEXT NOT NULL, method TEXT NOT NULL, eps REAL NOT NULL, seed INTEGER NOT NULL,
     episode INTEGER NOT NULL, cost REAL, collided INTEGER NOT NULL, reached INTEGER NOT NULL,
     diverged INTEGER NOT NULL, replans INTEGER NOT NULL, x BLOB NOT NULL, u BLOB NOT NULL,
+    online_solves INTEGER, solver_failures INTEGER,
     PRIMARY KEY (scenario, method, eps, seed, episode)
 );
 CREATE TABLE IF NOT EXISTS scenarios (name TEXT PRIMARY KEY, digest TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS settings (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS notes (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS units (
     scenario TEXT NOT NULL, method TEXT NOT NULL, eps REAL NOT NULL, seed INTEGER NOT NULL,
     first INTEGER NOT NULL, episodes INTEGER NOT NULL, seconds REAL NOT NULL,
@@ -35,6 +43,20 @@ CREATE TABLE IF NOT EXISTS nominals (
     plan_s REAL NOT NULL, PRIMARY KEY (scenario, method)
 );
 """
+
+
+ADDED_COLUMNS = ("online_solves", "solver_failures")  # NULL in the episodes of older stores
+EPISODE_COLUMNS = (
+    "scenario, method, eps, seed, episode, cost, collided, reached, diverged, replans, x, u, "
+    + ", ".join(ADDED_COLUMNS)
+)
+# key: (what a store holds whose episodes were written before the key was recorded, the sweep's
+# option, how a message names a value)
+SETTINGS = {
+    "noise": ("independent", "--noise", "with {} noise"),
+    "plant": ("model", "--plant", "on the {} plant"),
+    "tol": (repr(TOL), "--tol", "at planner tolerance {}"),
+}
 
 
 def pack(a: np.ndarray) -> bytes:
@@ -55,16 +77,23 @@ def stored_name(method: str, replan: bool) -> str:
     return method if replan or find_method(method).solves_every_step else method + NO_REPLAN
 
 
+def _counts(values: tuple) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+
 def _outcomes(rows: list[tuple]) -> Outcomes:
-    """From (seed, episode, cost, collided, reached, diverged, replans) rows."""
-    seed, episode, cost, collided, reached, diverged, replans = zip(*rows, strict=True)
+    """From (seed, episode, cost, collided, reached, diverged, replans, online_solves,
+    solver_failures) rows."""
+    seed, episode, cost, collided, reached, diverged, replans, solves, failed = zip(*rows, strict=True)
     return Outcomes(
         keys=list(zip(seed, episode, strict=True)),
-        cost=np.array([np.nan if c is None else c for c in cost], dtype=float),
+        cost=_counts(cost),
         collided=np.array(collided, dtype=bool),
         reached=np.array(reached, dtype=bool),
         diverged=np.array(diverged, dtype=bool),
         replans=np.array(replans, dtype=int),
+        online_solves=_counts(solves),
+        solver_failures=_counts(failed),
     )
 
 
@@ -90,6 +119,11 @@ class Store:
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
         self.db.executescript(SCHEMA)
+        columns = {row[1] for row in self.db.execute("PRAGMA table_info(episodes)")}
+        with self.db:
+            for column in ADDED_COLUMNS:
+                if column not in columns:
+                    self.db.execute(f"ALTER TABLE episodes ADD COLUMN {column} INTEGER")
 
     def close(self) -> None:
         self.db.close()
@@ -105,27 +139,49 @@ class Store:
                 "(its file or meshes changed); sweep into a new store"
             )
 
-    def claim_noise(self, scheme: str) -> None:
-        """Tie the store to one noise scheme (`tpfc.app.plants.model`): its episodes' draws mean one thing.
-        The first claim records it (in one statement, so two sweeps starting together agree); a
-        store written before schemes were recorded holds independent draws."""
+    def claim_setting(self, key: str, value: str) -> None:
+        """Tie the store to one value of a `SETTINGS` key (its episodes mean one thing). The first
+        claim records it (in one statement, so two sweeps starting together agree); a store whose
+        episodes were written before the key was recorded holds the key's old value."""
+        legacy, option, phrase = SETTINGS[key]
         with self.db:
             self.db.execute(
-                "INSERT OR IGNORE INTO settings SELECT 'noise', "
-                "CASE WHEN EXISTS (SELECT 1 FROM episodes) THEN 'independent' ELSE ? END",
-                (scheme,),
+                "INSERT OR IGNORE INTO settings SELECT ?, "
+                "CASE WHEN EXISTS (SELECT 1 FROM episodes) THEN ? ELSE ? END",
+                (key, legacy, value),
             )
-        stored = self.noise()
-        if stored != scheme:
+        stored = self.setting(key)
+        if stored != value:
             raise ValueError(
-                f"{self.path}: a sweep with {stored} noise was begun in this store, this one asks for "
-                f"{scheme}; sweep into a new store or pass --noise {stored}"
+                f"{self.path}: a sweep {phrase.format(stored)} was begun in this store, this one asks "
+                f"for {value}; sweep into a new store or pass {option} {stored}"
             )
+
+    def setting(self, key: str) -> str:
+        """A `SETTINGS` key's value for the stored episodes (its old value unless a sweep recorded one)."""
+        row = self.db.execute("SELECT value FROM settings WHERE key=?", (key,)).fetchone()
+        return SETTINGS[key][0] if row is None else str(row[0])
+
+    def claim_noise(self, scheme: str) -> None:
+        """Tie the store to one noise scheme (`tpfc.app.plants.model`)."""
+        self.claim_setting("noise", scheme)
 
     def noise(self) -> str:
         """The noise scheme of the stored episodes: independent unless a sweep recorded another."""
-        row = self.db.execute("SELECT value FROM settings WHERE key='noise'").fetchone()
-        return "independent" if row is None else str(row[0])
+        return self.setting("noise")
+
+    def plant(self) -> str:
+        """The plant the stored episodes ran on: the model unless a sweep recorded another."""
+        return self.setting("plant")
+
+    def note(self, key: str, value: str) -> None:
+        """Keep a value computed once for the store's episodes (the first one stays)."""
+        with self.db:
+            self.db.execute("INSERT OR IGNORE INTO notes VALUES (?, ?)", (key, value))
+
+    def noted(self, key: str) -> str | None:
+        row = self.db.execute("SELECT value FROM notes WHERE key=?", (key,)).fetchone()
+        return None if row is None else str(row[0])
 
     def units(self, scenario: str, method: str) -> list[tuple[float, int, int, int, float]]:
         """The timed units of one method: (eps, seed, first episode, episodes, worker-seconds)."""
@@ -167,6 +223,8 @@ class Store:
                 int(episodes.replans[i]),
                 pack(episodes.x[i]),
                 pack(episodes.u[i]),
+                int(episodes.online_solves[i]),
+                int(episodes.solver_failures[i]),
             )
             for i, (seed, episode) in enumerate(episodes.keys)
         ]
@@ -182,7 +240,8 @@ class Store:
                     (scenario, method, eps, seed, first, len(rows), seconds),
                 )
             before = self.db.total_changes
-            self.db.executemany("INSERT OR IGNORE INTO episodes VALUES (?,?,?,?,?,?,?,?,?,?,?,?)", rows)
+            marks = ",".join("?" * len(rows[0])) if rows else ""
+            self.db.executemany(f"INSERT OR IGNORE INTO episodes ({EPISODE_COLUMNS}) VALUES ({marks})", rows)
             return self.db.total_changes - before
 
     def outcomes(self, scenario: str, method: str) -> dict[float, Outcomes]:
@@ -190,8 +249,8 @@ class Store:
         statistics and the pairing of methods on common random numbers read."""
         rows: dict[float, list[tuple]] = {}
         for eps, *rest in self.db.execute(
-            "SELECT eps, seed, episode, cost, collided, reached, diverged, replans FROM episodes "
-            "WHERE scenario=? AND method=? ORDER BY eps, seed, episode",
+            "SELECT eps, seed, episode, cost, collided, reached, diverged, replans, online_solves, "
+            "solver_failures FROM episodes WHERE scenario=? AND method=? ORDER BY eps, seed, episode",
             (scenario, method),
         ):
             rows.setdefault(eps, []).append(rest)

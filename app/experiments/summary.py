@@ -8,7 +8,17 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from tpfc.app.experiments.outcomes import Outcomes
-from tpfc.app.experiments.statistics import Groups, Interval, finite_mean, median_ci, rate, trimmed_mean
+from tpfc.app.experiments.statistics import (
+    Groups,
+    Interval,
+    finite_mean,
+    median_ci,
+    rate,
+    trimmed_mean,
+    wilson,
+)
+
+FAILURES_NOTED = 0.01  # a text output says so when more of a method's online solves than this fail
 
 
 def with_interval(value: float, interval: Interval, fmt: str = ".6g") -> str:
@@ -21,7 +31,11 @@ def with_interval(value: float, interval: Interval, fmt: str = ".6g") -> str:
 class Summary:
     """Robust statistics over every episode of a batch, the lost ones ranking worst: the median
     cost with its percentile-bootstrap interval, the finite-only and trimmed means with the
-    episodes they leave out, and the rates with their Wilson intervals (`statistics`)."""
+    episodes they leave out, and the rates with their Wilson intervals (`statistics`). The online
+    solves are the NLP solves the method made in its episodes (T-PFC, T-LQR: replans; NMPC: one
+    a step; iLQG: none); a failure is any status but success, Ipopt's acceptable level included,
+    and the failure rate is over solves, with its Wilson interval (0 of none: 0, interval [0, 1]).
+    Counts a store did not record are None, and their mean and rate NaN."""
 
     runs: int
     cost_median: float
@@ -38,6 +52,10 @@ class Summary:
     diverged_rate: float
     diverged_rate_ci: Interval
     replans_mean: float
+    online_solves_mean: float
+    solver_failures: int | None
+    solver_failure_rate: float
+    solver_failure_rate_ci: Interval
 
     def to_json(self) -> dict[str, object]:
         """The statistics under the keys of the `mc` JSON, in its order (intervals as lists)."""
@@ -60,6 +78,14 @@ class Summary:
             f"replans/episode {self.replans_mean:.2f}"
         )
 
+    def failure_note(self) -> str | None:
+        """A warning when more than `FAILURES_NOTED` of the online solves failed, else None."""
+        if not self.solver_failure_rate > FAILURES_NOTED:
+            return None
+        lo, hi = self.solver_failure_rate_ci
+        rate = with_interval(100 * self.solver_failure_rate, (100 * lo, 100 * hi), ".3g")
+        return f"{self.solver_failures} online solves failed, {rate} % of them (Wilson 95 %)"
+
 
 @dataclass(frozen=True, kw_only=True)
 class PairedRatio:
@@ -80,6 +106,7 @@ def summary(o: Outcomes, groups: Groups = None) -> Summary:
     collision, collision_ci = rate(o.collided)
     goal, goal_ci = rate(o.reached)
     diverged, diverged_ci = rate(o.diverged)
+    solves_mean, failures, failure_rate, failure_ci = _solves(o)
     return Summary(
         runs=int(np.size(o.cost)),
         cost_median=median,
@@ -96,4 +123,20 @@ def summary(o: Outcomes, groups: Groups = None) -> Summary:
         diverged_rate=diverged,
         diverged_rate_ci=diverged_ci,
         replans_mean=float(np.mean(o.replans)) if np.size(o.replans) else float("nan"),
+        online_solves_mean=solves_mean,
+        solver_failures=failures,
+        solver_failure_rate=failure_rate,
+        solver_failure_rate_ci=failure_ci,
     )
+
+
+def _solves(o: Outcomes) -> tuple[float, int | None, float, Interval]:
+    """Online solves per episode, failed solves, their rate over solves and its interval (unknown,
+    NaN and None, where a store did not record the counts)."""
+    solves = np.asarray(o.online_solves, dtype=float)
+    failed = np.asarray(o.solver_failures, dtype=float)
+    nan = float("nan")
+    if np.isnan(solves).any() or np.isnan(failed).any():
+        return nan, None, nan, (nan, nan)
+    n, k = int(solves.sum()), int(failed.sum())
+    return float(solves.mean()) if solves.size else nan, k, k / n if n else 0.0, wilson(k, n)

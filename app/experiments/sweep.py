@@ -1,15 +1,23 @@
 """`tpfc sweep`: methods × ε grid × runs, resumable, parallel across cores or a Dask cluster.
 
 Work is cut into units (one method, one ε, a few episodes; NMPC one episode a unit, since each
-of its episodes is hundreds of solves). Workers plan once per (scenario, method) and process,
-run their unit on the model plant — every method sees the same noise draws — and return rows; the
-parent writes each finished unit to the store at once. Units already stored are skipped, so a
-killed sweep resumes where it stopped.
+of its episodes is hundreds of solves, and every physics episode a unit of its own). Workers plan
+once per (scenario, method) and process, run their unit on the model plant or on the PyBullet
+world (`plant="physics"`: one DIRECT client per worker process) — every method sees the same
+noise draws — and return rows; the parent writes each finished unit to the store at once. Units
+already stored are skipped, so a killed sweep resumes where it stopped. A store holds one plant.
+
+`tol` runs every solve of the sweep — the nominal, the replans, NMPC's steps — at that tolerance
+instead of the scenario's (`[solver] tol`, by default the planner's 1e-8): the fingerprint's
+sweeps at the smallest ε ask for a tight one, since their gaps approach the solves' own accuracy.
+A store holds one tolerance. Sweeps with NMPC and another method also measure their numerical
+floor (`floor`).
 
 The noise is `antithetic` by default: episodes 2k and 2k + 1 of seed s draw ω and −ω from stream
 (s, k) (`tpfc.app.plants.model`), which cancels the odd terms of the cost gaps whose mean the fingerprint
 measures; `independent` draws stream (s, k) for episode k, as `tpfc mc` does. A store holds one
-scheme and refuses to be resumed with the other.
+scheme and refuses to be resumed with the other. The physics plant's actuator noise is independent,
+the default there.
 
 With `replan=False` (`--no-replan`) the methods that follow a nominal are stored under
 `METHOD:no-replan`, so one store can hold both kinds of episode; NMPC, which re-solves at every
@@ -34,13 +42,15 @@ import numpy as np
 from tqdm import tqdm
 
 from tpfc.app.domain.initial_guess import scenario_guess
-from tpfc.app.domain.methods import METHODS, find_method, planned_policy
-from tpfc.app.domain.scenarios import load_scenario
+from tpfc.app.domain.methods import METHODS, REFERENCE, find_method, planned_policy
+from tpfc.app.domain.scenarios import Scenario, load_scenario
+from tpfc.app.experiments.floor import measure_floor
 from tpfc.app.experiments.outcomes import Episodes
-from tpfc.app.experiments.runner import run_episodes
+from tpfc.app.experiments.runner import run_on
 from tpfc.app.experiments.store import NominalRow, Store, pack, stored_name
-from tpfc.app.plants.model import ModelPlant
+from tpfc.app.plants import PLANTS, Plant
 from tpfc.app.runtime.shutdown import SIGNALS, Interrupted
+from tpfc.controllers.planner import TOL
 from tpfc.controllers.policy import Policy
 
 BATCH = 10  # episodes per unit for the vectorised methods (a method that solves every step: 1)
@@ -58,6 +68,8 @@ class Unit:
     episodes: tuple[int, ...]
     replan: bool = True
     antithetic: bool = False
+    plant: Plant = "model"
+    tol: float | None = None  # every solve's tolerance (None: the scenario's)
 
 
 def scenario_digest(path: Path) -> str:
@@ -95,13 +107,16 @@ def plan_units(
     seed: int,
     replan: bool = True,
     antithetic: bool = False,
+    plant: Plant = "model",
+    tol: float | None = None,
 ) -> list[Unit]:
     """The units of the episodes not yet in the store."""
     units = []
     for method in methods:
         for eps in grid:
             todo = sorted(set(range(runs)) - store.done(name, stored_name(method, replan), eps, seed))
-            size = 1 if find_method(method).solves_every_step else BATCH
+            one = plant == "physics" or find_method(method).solves_every_step
+            size = 1 if one else BATCH
             units += [
                 Unit(
                     scenario=scenario,
@@ -111,24 +126,34 @@ def plan_units(
                     episodes=tuple(todo[i : i + size]),
                     replan=replan,
                     antithetic=antithetic,
+                    plant=plant,
+                    tol=tol,
                 )
                 for i in range(0, len(todo), size)
             ]
     return units
 
 
-_POLICIES: dict[tuple[str, str, bool], Policy] = {}
+_POLICIES: dict[tuple[str, str, bool, float | None], Policy] = {}
 # A policy holds per-episode state and one Ipopt solver (Ipopt with MUMPS is not thread-safe), so
 # units in one process run one at a time, whatever threads a Dask worker gives them.
 _UNIT_LOCK = threading.Lock()
 
 
-def _policy(scenario: str, method: str, replan: bool) -> Policy:
-    """Plan once per worker process and (scenario, method, replanning or not)."""
-    key = (scenario, method, replan)
+def with_tolerance(sc: Scenario, tol: float | None) -> Scenario:
+    """The scenario whose every solve runs at `tol` (None: as it is)."""
+    if tol is None:
+        return sc
+    section = sc.spec.solver.model_copy(update={"tol": tol})
+    return Scenario(sc.spec.model_copy(update={"solver": section}), sc.path, problem=sc.problem)
+
+
+def _policy(unit: Unit) -> Policy:
+    """Plan once per worker process and (scenario, method, replanning or not, tolerance)."""
+    key = (unit.scenario, unit.method, unit.replan, unit.tol)
     if key not in _POLICIES:
-        sc = load_scenario(scenario)
-        policy = planned_policy(sc, method, scenario_guess(sc), replan=replan)
+        sc = with_tolerance(load_scenario(unit.scenario), unit.tol)
+        policy = planned_policy(sc, unit.method, scenario_guess(sc), replan=unit.replan)
         _POLICIES[key] = policy
     return _POLICIES[key]
 
@@ -151,10 +176,17 @@ def run_unit(unit: Unit) -> Result:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sc = load_scenario(unit.scenario)
     with _UNIT_LOCK:
-        policy = _policy(unit.scenario, unit.method, unit.replan)
-        plant = ModelPlant(sc.problem, unit.eps, unit.seed, unit.antithetic)
+        policy = _policy(unit)
         start = time.perf_counter()
-        batch = run_episodes(sc.problem, policy, plant, unit.episodes)
+        batch = run_on(
+            sc,
+            policy,
+            unit.episodes,
+            plant=unit.plant,
+            eps=unit.eps,
+            seed=unit.seed,
+            antithetic=unit.antithetic,
+        )
         seconds = time.perf_counter() - start
     method = stored_name(unit.method, unit.replan)
     nom = policy.nominal
@@ -223,12 +255,22 @@ def sweep(
     cluster: str | None = None,
     progress: bool = True,
     replan: bool = True,
-    noise: str = "antithetic",
+    noise: str | None = None,
+    plant: Plant = "model",
+    tol: float | None = None,
 ) -> Store:
-    """Run every missing episode of the sweep into the store; returns the (open) store."""
+    """Run every missing episode of the sweep into the store; returns the (open) store. `noise`
+    None is antithetic on the model, independent on the physics plant."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"--methods: unknown {unknown}; expected some of {', '.join(METHODS)}")
+    if plant not in PLANTS:
+        raise ValueError(f"--plant: expected one of {', '.join(PLANTS)}; got {plant!r}")
+    if tol is not None and not tol > 0:
+        raise ValueError(f"--tol: expected a tolerance > 0; got {tol}")
+    noise = noise or ("antithetic" if plant == "model" else "independent")
+    if plant == "physics" and noise == "antithetic":
+        raise ValueError("--noise antithetic: the physics plant draws independent actuator noise")
     if noise not in NOISES:
         raise ValueError(f"--noise: expected one of {', '.join(NOISES)}; got {noise!r}")
     antithetic = noise == "antithetic"
@@ -239,7 +281,12 @@ def sweep(
     store = Store(store_path)
     store.claim(sc.name, scenario_digest(sc.path))
     store.claim_noise(noise)
+    store.claim_setting("plant", plant)
+    solving = with_tolerance(sc, tol)
+    store.claim_setting("tol", repr(solving.spec.solver.tol or TOL))
     name = sc.name
+    if REFERENCE.name in methods and len(methods) > 1:
+        measure_floor(store, solving)
     units = plan_units(
         store,
         scenario=scenario,
@@ -250,6 +297,8 @@ def sweep(
         seed=seed,
         replan=replan,
         antithetic=antithetic,
+        plant=plant,
+        tol=tol,
     )
     total = sum(len(u.episodes) for u in units)
     source = _cluster(units, cluster) if cluster else _local(units, workers or os.cpu_count() or 1)

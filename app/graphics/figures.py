@@ -5,8 +5,9 @@ worst; log scale when the costs span decades), the median normalised by the meth
 cost, the collision rate with its Wilson band and the replans against ε, the nominal and the
 averaged closed-loop controls (the paper's Fig. 3), closed-loop paths over the world
 (Figs. 4–6), and the theory's fingerprint: |mean paired J − J_NMPC| on the clean episodes
-against ε on log-log axes, with the fitted slopes and their bootstrap intervals
-(`experiments.analysis`), beside the same in the states (`experiments.separation`).
+against ε on log-log axes, with the fitted slopes and their bootstrap intervals, and dashed the
+median per-episode |J − J_NMPC| with its band and slope (`experiments.analysis`), beside the same
+in the states (`experiments.separation`).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from tpfc.app.domain.scenarios import Scenario
-from tpfc.app.experiments.analysis import Row, fingerprint, table
+from tpfc.app.experiments.analysis import Row, episode_gaps, fingerprint, table
 from tpfc.app.experiments.query import EVERYTHING, Query, Selection
 from tpfc.app.experiments.separation import separations
 from tpfc.app.experiments.store import Store
@@ -147,12 +148,18 @@ def write_figures(
 
     prints = fingerprint(q)
     if prints:
-        apart = separations(q)
+        apart, each = separations(q), episode_gaps(q)
         fig, (ax, axs) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
         for method, fit in prints.items():
             ok = np.isfinite(fit.gap) & (fit.gap > 0)
             label = f"{method}: slope {fit.slope:.2f} [{fit.ci[0]:.2f}, {fit.ci[1]:.2f}]"
             (line,) = ax.loglog(fit.eps[ok], fit.gap[ok], "o-", label=label)
+            if method in each:
+                g = each[method]
+                label = f"{method} per episode: slope {g.slope:.2f} [{g.ci[0]:.2f}, {g.ci[1]:.2f}]"
+                ax.loglog(g.eps, g.median_abs_gap, "s--", color=line.get_color(), label=label)
+                hi = np.where(np.isfinite(g.median_ci[:, 1]), g.median_ci[:, 1], np.nan)
+                ax.fill_between(g.eps, g.median_ci[:, 0], hi, color=line.get_color(), alpha=0.1)
             if method in apart:
                 sep = apart[method]
                 label = f"{method}: slope {sep.slope:.2f} [{sep.ci[0]:.2f}, {sep.ci[1]:.2f}]"
@@ -160,7 +167,7 @@ def write_figures(
                 axs.fill_between(sep.eps, *sep.median_ci.T, color=line.get_color(), alpha=0.15)
         ax.set(
             xlabel="noise level ε",
-            ylabel="|mean paired J − J_NMPC| (clean episodes)",
+            ylabel="|mean paired J − J_NMPC| (clean episodes); dashed: median |J − J_NMPC|",
             title=f"{name}: distance from NMPC in cost",
         )
         axs.set(

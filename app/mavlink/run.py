@@ -60,6 +60,7 @@ def run_linked_episode(
 
     from tpfc.app.experiments.episode_run import EpisodeRun, LinkStats, NominalPath
     from tpfc.app.experiments.runner import evaluate
+    from tpfc.controllers.policy import PolicyStats
 
     out.mkdir(parents=True, exist_ok=True)
     before = set(out.glob("*-*.json"))
@@ -81,9 +82,13 @@ def run_linked_episode(
         raise LinkedRunError(f"the episode ended early ({v['end']}) at step {v['steps']}; see {out}")
     X, U = np.array(v["x"], dtype=float)[None], np.array(v["u"], dtype=float)[None]
     collided = np.array([v["collision_step"] is not None])
-    replans = np.array([c["replans"]])
+    solves = PolicyStats(
+        replans=np.array([c["replans"]]),
+        replan_failures=np.array([c["replan_failures"]]),
+        online_solves=np.array([c["online_solves"]]),
+    )
     batch = evaluate(
-        sc.problem, X, U, keys=[(seed, 0)], collided=collided, replans=replans, online_s=float(c["online_s"])
+        sc.problem, X, U, keys=[(seed, 0)], collided=collided, stats=solves, online_s=float(c["online_s"])
     )
     nominal = NominalPath(np.array(c["nominal_x"]), np.array(c["nominal_u"]), float(c["nominal_cost"]))
     stats = LinkStats(latency_median_s=v["latency_median_s"], latency_p99_s=v["latency_p99_s"],

@@ -1,7 +1,9 @@
 """The physics plant for a scenario: its URDF, model parameters and meshes handed to `physics/`.
 
 The runner drives batches; a physics world holds one vehicle, so `SinglePhysics` presents one
-PyBullet episode as a batch of one, and reports collisions from contact points.
+PyBullet episode as a batch of one, and reports collisions from contact points. Monte Carlo and
+sweeps run their physics episodes one after the other on one world per process and scenario
+(`process_plant`): one PyBullet DIRECT client, whose every reset rebuilds the bodies.
 """
 
 from __future__ import annotations
@@ -46,13 +48,26 @@ def physics_specs(sc: Scenario, friction: float | None = None) -> tuple[VehicleS
 
 
 class SinglePhysics:
-    """One PyBullet episode behind the runner's batch interface (episode k draws from (seed, k))."""
+    """One PyBullet episode behind the runner's batch interface (episode k draws from (seed, k)),
+    in a world of its own or in `world`, whose actuator noise it sets to ε."""
 
     name = "physics"
 
-    def __init__(self, sc: Scenario, eps: float, seed: int = 0, friction: float | None = None) -> None:
-        self.plant = PhysicsPlant(*physics_specs(sc, friction), eps=eps)
-        self.seed = seed
+    def __init__(
+        self,
+        sc: Scenario,
+        eps: float,
+        seed: int = 0,
+        friction: float | None = None,
+        *,
+        world: PhysicsPlant | None = None,
+    ) -> None:
+        if world is None:
+            world = PhysicsPlant(*physics_specs(sc, friction), eps=eps)
+        elif eps < 0 or not np.isfinite(eps):
+            raise ValueError(f"noise level eps must be a finite number ≥ 0, got {eps}")
+        world.eps = eps
+        self.plant, self.seed = world, seed
 
     def reset(self, episodes: Sequence[int]) -> np.ndarray:
         if len(episodes) != 1:
@@ -68,3 +83,16 @@ class SinglePhysics:
 
     def collided(self, X: np.ndarray) -> np.ndarray:
         return np.array([self.plant.collided])
+
+
+_WORLDS: dict[Path, PhysicsPlant] = {}  # this process's world per scenario file
+
+
+def process_plant(sc: Scenario, eps: float, seed: int = 0) -> SinglePhysics:
+    """The physics plant of a scenario on this process's one world of it (built at the first call,
+    reused by every later one: a reset rebuilds the world, so an episode does not depend on those
+    run before it)."""
+    world = _WORLDS.get(sc.path)
+    if world is None:
+        world = _WORLDS[sc.path] = PhysicsPlant(*physics_specs(sc), eps=eps)
+    return SinglePhysics(sc, eps, seed, world=world)

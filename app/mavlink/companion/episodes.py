@@ -263,6 +263,7 @@ class Companion:
             "wall_time_s": time.monotonic() - self.start,
             "replans": int(stats.replans[0]),
             "replan_failures": int(stats.replan_failures[0]),
+            "online_solves": int(stats.online_solves[0]),
             "retries": self.retries,  # states answered again with the control they had got
             "dropped": dict(self.vehicle.link.dropped),
         }
