@@ -53,13 +53,16 @@ class ReplanRule:
 @dataclass(frozen=True, kw_only=True)
 class ReplanRecord:
     """One replan that took over: its episode, start time and state, the primal start its solver
-    was given (x, u) and the cost it reached, for comparing it with a re-solve from scratch."""
+    was given (x, u), the cost it reached and its solver iterations, for comparing it with a
+    re-solve from scratch."""
 
     episode: int
     t0: int
     x: np.ndarray
     start: tuple[np.ndarray, np.ndarray]
     cost: float
+    iterations: int
+    time_s: float
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,7 @@ class Replanned:
     expansion: Gains
     K: np.ndarray
     start: tuple[np.ndarray, np.ndarray] | None = None  # the primal (x, u) its solver started from
+    time_s: float = 0.0  # the wall time of the replan with its gains
 
     @property
     def iterations(self) -> int:
@@ -202,7 +206,9 @@ class Replanning(OwnPlanner, AffineFeedback):
 
     def _job(self, i: int, t: int, x: np.ndarray) -> Replanned | None:
         """Episode i's replan from x at t, timed and counted (None if it failed)."""
-        return self._solves.run(i, partial(self._resolve, self._plans[i], self._G[i], self._P[i], t, x))
+        began = time.perf_counter()
+        done = self._solves.run(i, partial(self._resolve, self._plans[i], self._G[i], self._P[i], t, x))
+        return None if done is None else replace(done, time_s=time.perf_counter() - began)
 
     def _replan(self, i: int, t: int, x: np.ndarray) -> None:
         done = self._job(i, t, x)
@@ -218,8 +224,16 @@ class Replanning(OwnPlanner, AffineFeedback):
         self._G[i, t:], self._P[i, t:], self._half_P[i, t:] = g.G[t:], g.P[t:], 0.5 * g.P[t:]
         self._taken[i] += 1
         if self.recording and done.start is not None:
-            x = done.start[0][plan.t0]  # the state it planned from, exactly
-            record = ReplanRecord(episode=i, t0=plan.t0, x=x, start=done.start, cost=plan.cost)
+            x, start = done.start[0][plan.t0], done.start  # the state it planned from, exactly
+            record = ReplanRecord(
+                episode=i,
+                t0=plan.t0,
+                x=x,
+                start=start,
+                cost=plan.cost,
+                iterations=plan.iterations,
+                time_s=done.time_s,
+            )
             self.records.append(record)
 
     def _submit(self, i: int, t: int, x: np.ndarray) -> None:
