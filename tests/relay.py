@@ -12,10 +12,17 @@ drawn (in the relay's thread), so a test can change the faults at a moment the t
 
 Bounded: at most MAX_HELD datagrams wait at a time (more are dropped and counted), and the thread
 stops by itself after `lifetime_s`.
+
+By hand, between a vehicle and a companion listening on 14540 (the counts are printed at the end):
+
+    python tests/relay.py 14540 --port 14541 --loss 0.05 --seconds 600
+    tpfc sim car --lockstep --companion udpout:127.0.0.1:14541
 """
 
 from __future__ import annotations
 
+import argparse
+import contextlib
 import heapq
 import random
 import select
@@ -77,11 +84,12 @@ class Relay:
         seed: int = 0,
         watch: Callable[[str, bytes], None] | None = None,
         lifetime_s: float = 300.0,
+        port: int = 0,
     ) -> None:
-        """`faults` for both directions, or for OUT alone when `back` is given."""
+        """`faults` for both directions, or for OUT alone when `back` is given; `port` 0: any free one."""
         self.target = (LOOPBACK, target_port)
-        self.front = self._socket()  # the udpout end sends here and gets the answers from here
-        self.rear = self._socket()  # to and from the target
+        self.front = self._socket(port)  # the udpout end sends here and gets the answers from here
+        self.rear = self._socket(0)  # to and from the target
         self.port = self.front.getsockname()[1]
         self.sender: tuple[str, int] | None = None  # the udpout end, once it has sent
         self.lock = threading.Lock()
@@ -96,9 +104,9 @@ class Relay:
         self.thread.start()
 
     @staticmethod
-    def _socket() -> socket.socket:
+    def _socket(port: int) -> socket.socket:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.bind((LOOPBACK, 0))
+        sock.bind((LOOPBACK, port))
         sock.setblocking(False)
         return sock
 
@@ -186,3 +194,28 @@ class Relay:
                 self.counts[held.direction].sent += 1
             except OSError:  # nobody listening yet: UDP is best effort
                 pass
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="A lossy UDP relay on loopback towards TARGET_PORT.")
+    parser.add_argument("target_port", type=int)
+    parser.add_argument("--port", type=int, default=0, help="where the udpout end sends (0: any free port)")
+    parser.add_argument("--loss", type=float, default=0.0)
+    parser.add_argument("--duplicate", type=float, default=0.0)
+    parser.add_argument("--delay-ms", type=float, default=0.0)
+    parser.add_argument("--reorder", type=float, default=0.0)
+    parser.add_argument("--hold-ms", type=float, default=150.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seconds", type=float, default=600.0, help="stop after this long")
+    args = parser.parse_args()
+    faults = Faults(loss=args.loss, duplicate=args.duplicate, delay_s=args.delay_ms / 1e3,
+                    reorder=args.reorder, hold_s=args.hold_ms / 1e3)  # fmt: skip
+    with Relay(args.target_port, faults, seed=args.seed, lifetime_s=args.seconds, port=args.port) as relay:
+        print(f"relaying 127.0.0.1:{relay.port} -> 127.0.0.1:{args.target_port}", flush=True)
+        with contextlib.suppress(KeyboardInterrupt):
+            relay.thread.join(timeout=args.seconds)
+        print({direction: vars(counts) for direction, counts in relay.counts.items()})
+
+
+if __name__ == "__main__":
+    main()

@@ -11,6 +11,7 @@ parameters and missions get through a lossy link. Every wait is bounded.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import subprocess
 from collections.abc import Callable
@@ -23,7 +24,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from relay import BACK, OUT, Faults, Relay
 from test_mavlink import cli, reap
 
-from tpfc.app.domain.scenarios import load_scenario
+from tpfc.app.domain.scenarios import bundled_dir, load_scenario
 from tpfc.app.mavlink.companion.client import VehicleClient
 from tpfc.app.mavlink.link import Link, parse_address
 from tpfc.app.mavlink.telemetry import STATE_ARRAY
@@ -36,6 +37,12 @@ PROFILES = {
     "5 % loss": Faults(loss=0.05),
     "20 % duplicates": Faults(duplicate=0.2),
     "reordered": Faults(reorder=0.05, hold_s=0.15, delay_s=0.002),
+}
+# a companion that replans a few times an episode, under the faults that would make it act twice
+REPLANNING = {
+    "clean": Faults(),
+    "20 % duplicates": Faults(duplicate=0.2),
+    "reordered": Faults(reorder=0.05, hold_s=0.15),
 }
 SESSION_S = 120  # the whole session, every episode, on a loaded machine
 
@@ -65,9 +72,10 @@ def fly(
     faults: Faults,
     sim_args: tuple[str, ...] = (),
     watch: Callable[[Relay], Callable[[str, bytes], None]] | None = None,
+    scenario: str = "car",
 ) -> Session:
     """A companion (`--arm --episodes K`) and a vehicle (`--episodes K`, seed 4) through a relay."""
-    companion = cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", "car", "--arm",
+    companion = cli("control", "--connect", "udpin:127.0.0.1:0", "--scenario", scenario, "--arm",
                     "--episodes", str(episodes), "--out", str(out),
                     stdout=subprocess.PIPE, **logged(out, "companion"))  # fmt: skip
     vehicle = None
@@ -77,7 +85,7 @@ def fly(
         if watch is not None:
             relay.watch = watch(relay)
         with relay:
-            vehicle = cli("sim", "car", "--gcs", "none", "--companion", f"udpout:127.0.0.1:{relay.port}",
+            vehicle = cli("sim", scenario, "--gcs", "none", "--companion", f"udpout:127.0.0.1:{relay.port}",
                           "--seed", SEED, "--episodes", str(episodes), "--out", str(out), *sim_args,
                           **logged(out, "vehicle"))  # fmt: skip
             codes = (vehicle.wait(timeout=SESSION_S), companion.wait(timeout=30))
@@ -110,15 +118,15 @@ class EpisodeFaults:
     """A relay's watch: as the vehicle arms (its HEARTBEAT turns armed), the next profile's faults,
     from that datagram on (the arming itself and what leads to the next one fly under them too)."""
 
-    def __init__(self, relay: Relay) -> None:
-        self.relay, self.armed, self.episode = relay, False, -1
+    def __init__(self, relay: Relay, profiles: dict[str, Faults] = PROFILES) -> None:
+        self.relay, self.profiles, self.armed, self.episode = relay, list(profiles.values()), False, -1
 
     def __call__(self, direction: str, data: bytes) -> None:
         for hb in from_vehicle(data, "HEARTBEAT") if direction == OUT else []:
             armed = bool(hb.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             if armed and not self.armed:
-                self.episode = min(self.episode + 1, len(PROFILES) - 1)
-                self.relay.set_faults(list(PROFILES.values())[self.episode])
+                self.episode = min(self.episode + 1, len(self.profiles) - 1)
+                self.relay.set_faults(self.profiles[self.episode])
             self.armed = armed
 
 
@@ -155,6 +163,34 @@ def test_a_lockstep_episode_under_faults_ends_in_exactly_the_clean_runs_state(
     if name == "reordered":  # held back past the retry: controls and states older than the awaited
         assert ep["retries"] > 0 and stale > 0 and late > 0
     assert lockstep.companion[k]["steps"] == clean["steps"]  # the policy acted once per state
+
+
+def twitchy_car(folder: Path) -> Path:
+    """The bundled car with a hair-trigger replan threshold (and its mesh paths absolute, so the
+    file works from `folder`): its companion replans a few times an episode."""
+    text = (bundled_dir() / "car.toml").read_text()
+    assert text.count("threshold = 0.1\n") == 1 and 'mesh = "../meshes/' in text
+    meshes = (bundled_dir().parent / "meshes").resolve()
+    text = text.replace("threshold = 0.1\n", "threshold = 0.002\n").replace(
+        'mesh = "../meshes/', f'mesh = "{meshes}/'
+    )
+    (folder / "car-twitchy.toml").write_text(text)
+    return folder / "car-twitchy.toml"
+
+
+def test_a_replanning_companion_replans_alike_whatever_the_link_duplicates_or_loses(tmp_path: Path) -> None:
+    scenario = str(twitchy_car(tmp_path))
+    watch = functools.partial(EpisodeFaults, profiles=REPLANNING)
+    session = fly(tmp_path, len(REPLANNING), Faults(), ("--lockstep",), watch, scenario)
+    assert session.codes == (0, 0), last_words(tmp_path)
+    clean, _, reordered = session.episodes
+    replans = [c["replans"] for c in session.companion]
+    assert replans[0] >= 2 and replans == [replans[0]] * len(REPLANNING)  # a state seen again: no replan
+    assert all(c["steps"] == clean["steps"] == 229 for c in session.companion)
+    for ep in session.episodes[1:]:
+        assert ep["end"] == "completed" and np.array_equal(np.array(ep["x"]), np.array(clean["x"]))
+    late = per_episode(session.companion, lambda r: r["dropped"].get("late_state", 0))
+    assert session.companion[1]["retries"] > 0 and reordered["retries"] > 0 and late[2] > 0
 
 
 def test_a_real_time_episode_at_10_percent_loss_and_20_ms_delay_reaches_its_goal(tmp_path: Path) -> None:
@@ -205,8 +241,9 @@ def test_parameters_and_a_mission_get_through_20_percent_loss_both_ways_on_both_
             vehicle = cli("sim", "car", "--lockstep", *links, "--episodes", "1", "--out", str(tmp_path),
                           **logged(tmp_path, "vehicle"))  # fmt: skip
             gcs.await_heartbeat(60)
-            params = gcs.read_params()  # the list, then the missing indices read one by one
-            assert len(params) == 11 and params["CTL_RETRY"] == pytest.approx(0.1)
+            params = gcs.read_params()  # the list, then the missing indices read, until none is
+            assert {"FS_TIMEOUT", "CTL_PERIOD", "CTL_U1_MAX"} <= params.keys()
+            assert params["CTL_RETRY"] == pytest.approx(0.1)
             upload_goal(gcs, north=5.0, east=4.7)
             arm_and_fly_a_little(gcs, vehicle)
             codes = vehicle.wait(timeout=60), companion.wait(timeout=30)

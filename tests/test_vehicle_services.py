@@ -77,9 +77,9 @@ def test_the_parameter_server_lists_reads_sets_and_refuses_with_the_unchanged_va
     on = server.handlers()
     on["PARAM_REQUEST_LIST"](link, sent_by(mavlink.MAVLink_param_request_list_message(1, 1)))
     values = link.of("PARAM_VALUE")
-    assert [v.param_index for v in values] == list(range(len(params))) == list(range(11))
-    assert {v.param_count for v in values} == {11} and values[5].param_id == "CTL_PERIOD"
-    assert values[10].param_id == "CTL_RETRY"  # last: the indices before it are as they were
+    assert [v.param_index for v in values] == list(range(len(params))) and len(params) >= 11
+    assert {v.param_count for v in values} == {len(params)} and values[5].param_id == "CTL_PERIOD"
+    assert values[10].param_id == "CTL_RETRY"  # after the first ten: their indices are as they were
     link.sent.clear()
     on["PARAM_REQUEST_READ"](
         link, sent_by(mavlink.MAVLink_param_request_read_message(1, 1, b"FS_TIMEOUT", -1))

@@ -1,4 +1,4 @@
-"""The experiments that run a script of benchmarks/: PyBullet's speed, the link's, the soak."""
+"""The experiments that run a script of benchmarks/: PyBullet's speed, the link's, under loss, the soak."""
 
 from __future__ import annotations
 
@@ -57,6 +57,36 @@ def link_latency() -> Experiment:
                     Column("in process s", "command_in_process_s", ".2f"),
                 ),
             ),
+        ),
+    )
+
+
+def link_loss() -> Experiment:
+    columns = (
+        label("loss % each way"),
+        Column("completed", "completed", "d"),
+        Column("at the goal", "reached_goal", "d"),
+        Column("retries / episode", "retries_mean", ".1f"),
+        Column("stale controls", "stale_controls", "d"),
+        Column("late states", "late_states", "d"),
+        Column("latency median ms", "latency_median_ms", ".2f"),
+        Column("p99 ms", "latency_p99_ms", ".1f"),
+        Column("episode s", "episode_s_mean", ".2f"),
+    )
+    return Experiment(
+        name="link-loss",
+        title="The link under loss",
+        commands=(Command(("--json", "{json}"), script="benchmarks/link_loss.py"),),
+        minutes=9.0,
+        summary="One `tpfc sim` and one `tpfc control --arm` on loopback through the tests' UDP relay, "
+        "which drops the given share of the datagrams each way; three seeded car episodes per point "
+        "(ε = 0.05, seed 0), lockstep and real time. Completed: no failsafe; in lockstep, identical: "
+        "the whole trajectory equals the same episode's at 0 % loss bit for bit. Retries: states the "
+        "vehicle re-sent because their control had not come (CTL_RETRY 0.1 s). Latency at the vehicle, "
+        "from a state's first send to its control, over every step of the point.",
+        tables=(
+            Table("lockstep.*", (*columns[:3], Column("identical", "identical_to_clean", "d"), *columns[3:])),
+            Table("realtime.*", columns[:3] + columns[4:]),
         ),
     )
 

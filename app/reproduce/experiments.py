@@ -8,7 +8,7 @@ reproduce --render` writes its (not yet measured) page and the Results index.
 
 from __future__ import annotations
 
-from tpfc.app.reproduce.benchmarks import link_latency, realtime_factor, soak
+from tpfc.app.reproduce.benchmarks import link_latency, link_loss, realtime_factor, soak
 from tpfc.app.reproduce.paper import PAPER_SYSTEMS, fingerprint, monte_carlo, nominals, table1
 from tpfc.app.reproduce.records import Experiment
 
@@ -42,6 +42,7 @@ def _all() -> tuple[Experiment, ...]:
         ),
         realtime_factor(),
         link_latency(),
+        link_loss(),
         soak(),
     )
 
