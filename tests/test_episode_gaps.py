@@ -1,6 +1,7 @@
 """The fingerprint per episode and the numerical floor: on gaps of a known order the median
 per-episode slope is that order where the antithetic mean gap's is not; the floor is measured by
-re-solving the nominal and flags the ε whose gaps come within ten floors of it."""
+re-solving the nominal (and at ε = 0 where a sweep ran it) and flags the ε whose gaps come within
+ten floors of it; a sweep's tight tolerance is kept in its store."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from tests.helpers import fabricated, scenario
 from tpfc.app.experiments.floor import FACTOR, measure_floor
 from tpfc.app.experiments.report import report
 from tpfc.app.experiments.store import Store
+from tpfc.app.experiments.sweep import sweep
 
 
 def odd_and_even_gaps(path: Path) -> Store:
@@ -63,3 +65,20 @@ def test_the_floor_flags_the_noise_levels_whose_gaps_are_within_ten_floors(tmp_p
     assert rep.floor is not None and rep.floor.resolve == pytest.approx(floor)
     assert rep.within_floor("cubic", rep.episode_gaps["cubic"].median_abs_gap) == [True, False, False, False]
     assert rep.to_json()["floor"]["factor"] == FACTOR  # type: ignore[index]
+
+
+def test_a_sweep_at_a_tight_tolerance_keeps_it_in_the_store_and_reads_its_floor_at_zero_noise(
+    tmp_path: Path,
+) -> None:
+    methods = ["tpfc-active", "nmpc"]
+    args = {"methods": methods, "grid": [0.0, 0.05], "runs": 2, "workers": 1, "progress": False}
+    store = sweep("quadrotor", **args, store_path=tmp_path / "t.sqlite", replan=False, tol=1e-10)
+    assert store.setting("tol") == "1e-10"
+    rep = report(store, "quadrotor", methods, replan=False)
+    assert rep.tol == 1e-10 and rep.floor is not None
+    assert rep.floor.tol == 1e-10 and rep.floor.tight_tol == pytest.approx(1e-13)
+    # at ε = 0 the two closed loops differ by the solves' accuracy alone
+    assert 0 <= rep.floor.zero_noise["tpfc-active"] < 1e-3
+    assert rep.floor.of("tpfc-active") >= rep.floor.zero_noise["tpfc-active"]
+    with pytest.raises(ValueError, match=r"t\.sqlite: a sweep at planner tolerance 1e-10 .* --tol 1e-10"):
+        sweep("quadrotor", **args, store_path=tmp_path / "t.sqlite", replan=False)

@@ -81,7 +81,14 @@ def cmd_run(args: argparse.Namespace) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     title = f"{sc.name}: {args.method} on {args.plant} ({args.link}), ε = {args.eps}"
     plot_run(
-        sc.problem, sc.summary_meshes(), run.nominal.x, run.nominal.u, args.out / "run.png", ep.x, ep.u, title
+        sc.problem,
+        sc.summary_meshes(),
+        run.nominal.x,
+        run.nominal.u,
+        out=args.out / "run.png",
+        driven_x=ep.x,
+        driven_u=ep.u,
+        title=title,
     )
     write_json_to(args.out / "run.json", summary | {"x": ep.x[0], "u": ep.u[0]})
 

@@ -64,7 +64,7 @@ def cmd_plan(args: argparse.Namespace) -> None:
         },
     )
     if args.plot:
-        plot_run(sc.problem, sc.summary_meshes(), plan.x, plan.u, args.plot, title=f"{sc.name}: nominal")
+        plot_run(sc.problem, sc.summary_meshes(), plan.x, plan.u, out=args.plot, title=f"{sc.name}: nominal")
 
 
 def cmd_mc(args: argparse.Namespace) -> None:
@@ -96,7 +96,14 @@ def cmd_mc(args: argparse.Namespace) -> None:
     if args.plot:
         title = f"{sc.name}: {args.method}, ε = {args.eps}"
         plot_run(
-            sc.problem, sc.summary_meshes(), nom.x, nom.u, args.plot, mc.episodes.x, mc.episodes.u, title
+            sc.problem,
+            sc.summary_meshes(),
+            nom.x,
+            nom.u,
+            out=args.plot,
+            driven_x=mc.episodes.x,
+            driven_u=mc.episodes.u,
+            title=title,
         )
 
 

@@ -155,11 +155,9 @@ def episode_gaps(q: Query) -> dict[str, EpisodeGaps]:
     data, grid = q.shared_grid()
     if not grid:
         return {}
-    keys = set.intersection(*(set(d[e].keys) for d in data.values() for e in grid))
-    ref = data[q.reference]
+    keys, ref = q.paired_streams(data, grid), data[q.reference]
     lost = {k for e in grid for k, bad in zip(ref[e].keys, failed(ref[e]), strict=True) if bad}
     if q.store.noise() == "antithetic":  # a pair is kept whole or not at all
-        keys = {(s, e) for s, e in keys if (s, e ^ 1) in keys}
         lost |= {(s, e ^ 1) for s, e in lost}
     order = sorted(keys - lost)
     if not order:

@@ -114,15 +114,22 @@ class BenchRow:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Setup:
+    """What every method of a bench runs: its episodes, noise, seed, replanning and plant."""
+
+    runs: int
+    eps: float
+    seed: int
+    replan: bool
+    plant: Plant
+
+
+@dataclass(frozen=True, kw_only=True)
 class Bench:
     """A `bench` of methods on one scenario, in one run on this machine."""
 
     scenario: str
-    eps: float
-    runs: int
-    seed: int
-    replan: bool
-    plant: Plant
+    setup: Setup
     guess_s: float
     methods: dict[str, BenchRow]
 
@@ -138,11 +145,11 @@ class Bench:
         """The `bench` JSON (docs/commands.md)."""
         out: dict[str, object] = {
             "scenario": self.scenario,
-            "eps": self.eps,
-            "runs": self.runs,
-            "seed": self.seed,
-            "replan": self.replan,
-            "plant": self.plant,
+            "eps": self.setup.eps,
+            "runs": self.setup.runs,
+            "seed": self.setup.seed,
+            "replan": self.setup.replan,
+            "plant": self.setup.plant,
             "guess_s": self.guess_s,
             "methods": {m: r.to_json() for m, r in self.methods.items()},
         }
@@ -153,17 +160,6 @@ class Bench:
                 out["nmpc_over_tpfc_online"] = tpfc.against.nmpc_over_online
                 out["nmpc_over_tpfc_online_replans"] = tpfc.against.nmpc_over_online_replans
         return out
-
-
-@dataclass(frozen=True, kw_only=True)
-class Setup:
-    """What every method of a bench runs: its episodes, noise, seed, replanning and plant."""
-
-    runs: int
-    eps: float
-    seed: int
-    replan: bool
-    plant: Plant
 
 
 def _time(sc: Scenario, method: str, guess: Guess, setup: Setup) -> BenchRow:
@@ -234,16 +230,7 @@ def bench(
             m: r if m == REFERENCE.name else replace(r, against=_against(r, reference))
             for m, r in rows.items()
         }
-    out = Bench(
-        scenario=sc.name,
-        eps=eps,
-        runs=runs,
-        seed=seed,
-        replan=replan,
-        plant=plant,
-        guess_s=guess.time_s,
-        methods=rows,
-    )
+    out = Bench(scenario=sc.name, setup=setup, guess_s=guess.time_s, methods=rows)
     print_bench(out)
     return out
 
@@ -252,8 +239,8 @@ def print_bench(out: Bench) -> None:
     """The table of a `bench` result: times, the median cost with its 95 % bootstrap interval, and
     the paired ratio of medians to NMPC's with its interval."""
     print(
-        f"{out.scenario}: ε = {out.eps}, {out.runs} {out.plant} episodes, "
-        f"{'replanning' if out.replan else 'no replanning'}, guess {out.guess_s:.2f} s"
+        f"{out.scenario}: ε = {out.setup.eps}, {out.setup.runs} {out.setup.plant} episodes, "
+        f"{'replanning' if out.setup.replan else 'no replanning'}, guess {out.guess_s:.2f} s"
     )
     print(
         f"{'method':12s} {'total s':>8s} {'build s':>8s} {'plan s':>8s} {'gains ms':>9s} "

@@ -23,7 +23,7 @@ class NominalPath:
     cost: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class LinkStats:
     """How the MAVLink exchange of an episode went (from the vehicle's record)."""
 

@@ -83,6 +83,14 @@ class Query:
         data = {m: self.read(m) for m in self.methods}
         return data, sorted(e for e in set.intersection(*(set(d) for d in data.values())) if e > 0)
 
+    def paired_streams(self, data: dict[str, dict[float, Outcomes]], grid: list[float]) -> set[Key]:
+        """The episodes (seed, episode) every method holds at every ε of the grid; in an antithetic
+        store whole pairs only (a pair whose mirror is missing is lost whole)."""
+        keys = set.intersection(*(set(d[e].keys) for d in data.values() for e in grid))
+        if self.store.noise() == "antithetic":
+            keys = {(s, e) for s, e in keys if (s, e ^ 1) in keys}
+        return keys
+
 
 def groups(store: Store, keys: list[Key]) -> np.ndarray | None:
     """The bootstrap's group of each (seed, episode): its antithetic pair in an antithetic store,

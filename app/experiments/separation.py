@@ -56,9 +56,7 @@ def separations(q: Query) -> dict[str, Separation]:
     data, grid = q.shared_grid()
     if not grid:
         return {}
-    keys = set.intersection(*(set(d[e].keys) for d in data.values() for e in grid))
-    if q.store.noise() == "antithetic":  # a pair whose mirror is missing is lost whole
-        keys = {(s, e) for s, e in keys if (s, e ^ 1) in keys}
+    keys = q.paired_streams(data, grid)
     order = sorted(keys)
     if not order:
         return {}

@@ -139,10 +139,10 @@ def write_figures(
             sc.summary_meshes(),
             nom[1],
             nom[2],
-            out / f"{name}-paths-{method.replace(':', '-')}.png",
-            xs,
-            us,
-            f"{name}: {method} at ε = {top}",
+            out=out / f"{name}-paths-{method.replace(':', '-')}.png",
+            driven_x=xs,
+            driven_u=us,
+            title=f"{name}: {method} at ε = {top}",
         )
         written.append(path)
 

@@ -50,6 +50,7 @@ def plot_run(
     meshes: list[Path],
     nominal_x: np.ndarray,
     nominal_u: np.ndarray,
+    *,
     out: Path,
     driven_x: np.ndarray | None = None,
     driven_u: np.ndarray | None = None,

@@ -21,7 +21,7 @@ import numpy as np
 from tpfc.controllers.problem import Problem
 
 
-def episode_noise(seed: int, episode: int, steps: int, dim: int, antithetic: bool = False) -> np.ndarray:
+def episode_noise(seed: int, episode: int, steps: int, dim: int, *, antithetic: bool = False) -> np.ndarray:
     """Standard normal draws (steps, dim) of one episode (the mirror of its pair's if antithetic)."""
     if not antithetic:
         return np.random.default_rng([seed, episode]).standard_normal((steps, dim))
@@ -48,7 +48,9 @@ class ModelPlant:
     def reset(self, episodes: Sequence[int]) -> np.ndarray:
         """Start the episodes with these indices; returns their initial states (M, n)."""
         N, n = self.problem.N, self.problem.model.nx
-        self._noise = np.stack([episode_noise(self.seed, e, N, n, self.antithetic) for e in episodes], axis=1)
+        self._noise = np.stack(
+            [episode_noise(self.seed, e, N, n, antithetic=self.antithetic) for e in episodes], axis=1
+        )
         self._t = 0
         self._X = np.tile(self.problem.x0, (len(episodes), 1))
         return self._X.copy()
