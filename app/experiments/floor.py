@@ -3,9 +3,11 @@
 Every cost a fingerprint compares comes from solves that stop at a tolerance, so a gap between two
 methods only a few times the solves' own error says nothing about its order in ε. The sweep
 measures that error once, before its episodes: the nominal solved at the sweep's tolerance and
-again at a thousandth of it (`TIGHTER`) from the same guess, |J(tol) − J(tol / 1000)|, noted in the
-store. Where the store also holds episodes at ε = 0, where there is no noise and every difference
-between two methods is numerical, the median |J_method − J_NMPC| there is a floor too. A report
+again at a thousandth of it from the same guess, |J(tol) − J(tol / 1000)|, noted in the store (at a
+tolerance already tight the thousandth may be out of the solver's reach: then a hundredth, a
+tenth — `TIGHTER` — and the tolerance it reached is noted with it). Where the store also holds
+episodes at ε = 0, where there is no noise and every difference between two methods is numerical,
+the median |J_method − J_NMPC| there is a floor too. A report
 flags every ε at which a method's gap — the mean paired one, the median per-episode one — is within
 `FACTOR` times the larger of the two: a slope fitted through such points measures the solver.
 """
@@ -24,7 +26,7 @@ from tpfc.app.experiments.query import Query
 from tpfc.app.experiments.store import Store
 from tpfc.controllers.planner import TOL, Planner, PlanningError
 
-TIGHTER = 1000.0  # the re-solve's tolerance: the sweep's divided by this
+TIGHTER = (1000.0, 100.0, 10.0)  # the re-solve's tolerance: the sweep's divided by the first that solves
 FACTOR = 10.0  # a gap within this many floors is flagged
 
 
@@ -65,21 +67,25 @@ def _key(scenario: str) -> str:
 
 def measure_floor(store: Store, sc: Scenario) -> None:
     """Solve the scenario's nominal at its tolerance and at that divided by `TIGHTER`, once per
-    store (a store holds one tolerance), and note the two costs."""
+    store (a store holds one tolerance), and note the two costs (None for the tighter one, and the
+    last status, when no tighter solve succeeded)."""
     if store.noted(_key(sc.name)) is not None:
         return
     tol = sc.spec.solver.tol or TOL
     guess = scenario_guess(sc)
     start = (guess.x, guess.u)
     cost = Planner(sc.problem, sc.spec.solver.name, tol=tol).solve(sc.problem.x0, guess=start).cost
-    tight_cost, status = None, "Solve_Succeeded"
-    try:
-        planner = Planner(sc.problem, sc.spec.solver.name, tol=tol / TIGHTER)
-        tight = planner.solve(sc.problem.x0, guess=start)
+    tight_tol, tight_cost, status = tol, None, ""
+    for divisor in TIGHTER:
+        tight_tol = float(f"{tol / divisor:.12g}")
+        try:
+            tight = Planner(sc.problem, sc.spec.solver.name, tol=tight_tol).solve(sc.problem.x0, guess=start)
+        except PlanningError as err:
+            status = err.status
+            continue
         tight_cost, status = tight.cost, tight.status
-    except PlanningError as err:
-        status = err.status
-    noted = {"tol": tol, "tight_tol": tol / TIGHTER, "cost": cost, "tight_cost": tight_cost}
+        break
+    noted = {"tol": tol, "tight_tol": tight_tol, "cost": cost, "tight_cost": tight_cost}
     store.note(_key(sc.name), json.dumps(noted | {"tight_status": status}))
 
 

@@ -45,7 +45,8 @@ STATISTIC = (
     "episode ranks worst) with a bootstrap interval resampling episodes jointly across ε; both cost "
     "fingerprints leave out the episodes where NMPC failed a solve; online solves: NLP solves per "
     "episode, a failure being any status but success, its rate over solves with a Wilson 95 % "
-    "interval; floor: |J(tol) − J(tol/1000)| of the nominal and, where stored, the median gap at "
+    "interval; floor: |J(tol) − J(tol/1000)| of the nominal (tol/100 or /10 where /1000 fails) and, "
+    "where stored, the median gap at "
     "ε = 0, an ε flagged when its gap is within 10 times the larger"
 )
 
@@ -260,8 +261,8 @@ def _print_floor(rep: Report, floor: Floor) -> None:
     """The floor and the ε whose gaps are within its reach."""
     zero = "".join(f"; {m} at ε = 0: {v:.3g}" for m, v in floor.zero_noise.items())
     print(
-        f"numerical floor: |J(tol) − J(tol/1000)| of the nominal = {floor.resolve:.3g} at tol {floor.tol:g} "
-        f"(the tighter solve: {floor.tight_status}){zero}"
+        f"numerical floor: |J(tol) − J(tighter)| of the nominal = {floor.resolve:.3g} at tol {floor.tol:g}, "
+        f"tighter {floor.tight_tol:g} ({floor.tight_status}){zero}"
     )
     fits = [(m, f.eps, f.gap, "mean") for m, f in rep.slopes.items()]
     fits += [(m, g.eps, g.median_abs_gap, "per-episode") for m, g in rep.episode_gaps.items()]
