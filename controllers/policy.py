@@ -27,6 +27,7 @@ class PolicyStats:
     replan_time_s: float = 0.0  # online solves: replans (T-PFC, T-LQR) or every step (NMPC)
     iterations: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # online solver its.
     solves: int = 0  # online solves timed in replan_time_s, the failed ones included
+    replans_late: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # after their step
 
     @property
     def replan_mean_s(self) -> float | None:

@@ -285,5 +285,7 @@ class Replanning(OwnPlanner, AffineFeedback):
         return self._control(t, dx)
 
     def stats(self) -> PolicyStats:
-        """A replan is a successful re-solve that took over; the failed ones are counted apart."""
-        return self._solves.stats(self._taken.copy(), self.nominal.solve_time_s, self.gain_time_s)
+        """A replan is a successful re-solve that took over; the failed ones are counted apart, and
+        the late ones (taken over after their step) among the replans."""
+        stats = self._solves.stats(self._taken.copy(), self.nominal.solve_time_s, self.gain_time_s)
+        return replace(stats, replans_late=self.late.copy())

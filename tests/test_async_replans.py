@@ -10,13 +10,18 @@ they must come out bit for bit.
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.helpers import planned
+from tests.helpers import planned, scenario, tpfc
+from tpfc.app.domain.initial_guess import scenario_guess
+from tpfc.app.domain.methods import make_policy
+from tpfc.app.domain.scenario_file import ReplanSection
+from tpfc.app.domain.scenarios import Scenario
 from tpfc.app.experiments.outcomes import Episodes
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant
@@ -96,6 +101,17 @@ def test_a_later_take_over_follows_the_old_nominal_until_its_step_and_is_determi
     assert not np.allclose(record.x, first.x[0, t0], atol=1e-6)  # the noise made the two differ
 
 
+def test_the_scenarios_take_over_reaches_every_replanning_method() -> None:
+    sc = scenario("car-paper")
+    later = sc.spec.model_copy(update={"replan": ReplanSection(take_over=3)})
+    guess = scenario_guess(sc)
+    for method in METHODS:
+        assert make_policy(Scenario(later, sc.path), method, guess).rule.take_over == 3
+        assert make_policy(sc, method, guess).rule.take_over == 0
+    with pytest.raises(ValueError, match="take_over"):
+        ReplanSection.model_validate({"take_over": -1})
+
+
 def test_a_worker_that_waits_gives_the_inline_trajectory() -> None:
     policy = planned("car-paper", "tlqr")
     inline = episodes(policy, take_over=1)
@@ -146,6 +162,22 @@ def test_a_replan_that_finishes_late_takes_over_at_the_next_step_and_is_counted(
     law = pb.clip(done.plan.u[t + 2] + done.K[t + 2] @ (x - done.plan.x[t + 2]))
     np.testing.assert_allclose(u, law, rtol=0, atol=1e-12)
     assert not np.allclose(u, pb.clip(nom.u[t + 2]), atol=1e-3)
+
+
+@pytest.mark.slow
+def test_a_real_time_companion_replans_beside_the_loop_and_drops_no_control(tmp_path: Path) -> None:
+    """`tpfc run car --eps 0.3 --realtime`: the vehicle on the wall clock, the companion's replans on
+    its worker (the vehicle says SIM_LOCKSTEP 0)."""
+    done = tpfc("run", "car", "--eps", "0.3", "--realtime", "--gcs", "none", "--out", str(tmp_path),
+                "--json", str(tmp_path / "run.json"))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    run = json.loads((tmp_path / "run.json").read_text())
+    (companion,) = [json.loads(p.read_text()) for p in tmp_path.glob("companion-*.json")]
+    (vehicle,) = [json.loads(p.read_text()) for p in tmp_path.glob("episode-*.json")]
+    assert run["reached_goal"] and companion["replans"] > 0 and companion["replan_failures"] == 0
+    assert 0 <= companion["replans_late"] <= companion["replans"]
+    assert vehicle["dropped"]["companion"].get("stale_control", 0) == 0
+    assert len(vehicle["latencies_s"]) == vehicle["steps"] == 229  # every state got its own control
 
 
 if __name__ == "__main__":

@@ -188,5 +188,5 @@ def test_what_qgroundcontrol_asks_at_connection_is_answered_at_once(tmp_path: Pa
     vehicle.router.route(gcs, sent_by(mavlink.MAVLink_mission_request_list_message(1, 1, 0), qgc))
     unsupported = mavlink.MAV_RESULT_UNSUPPORTED
     assert [a.result for a in gcs.of("COMMAND_ACK")] == [OK, OK, unsupported, unsupported, unsupported]
-    assert len(gcs.of("PARAM_VALUE")) == 11 and gcs.of("MISSION_COUNT")[0].count == 1
+    assert len(gcs.of("PARAM_VALUE")) == 12 and gcs.of("MISSION_COUNT")[0].count == 1
     vehicle.plant.close()

@@ -76,7 +76,8 @@ def _rule(sc: Scenario, *, fires: bool) -> ReplanRule:
     """The scenario's replanning rule, or with threshold 0 (never) unless it `fires`."""
     from tpfc.controllers.replanning import ReplanRule
 
-    return ReplanRule(sc.spec.replan.threshold if fires else 0.0, sc.spec.replan.min_interval)
+    spec = sc.spec.replan
+    return ReplanRule(spec.threshold if fires else 0.0, spec.min_interval, spec.take_over)
 
 
 def _planner(sc: Scenario) -> Planner:

@@ -101,6 +101,7 @@ class ILQGSection(Strict):
 class ReplanSection(Strict):
     threshold: Positive = 0.1  # cost fraction, see controllers.replanning
     min_interval: Annotated[int, Field(ge=1)] = 5  # steps between two replans of an episode
+    take_over: Annotated[int, Field(ge=0)] = 0  # steps from a replan's trigger to its take-over (0: at once)
 
     @field_validator("threshold")
     @classmethod

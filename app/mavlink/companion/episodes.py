@@ -8,6 +8,11 @@ vehicle's `CFG_REV`; the vehicle refuses to arm otherwise). Armed, it answers ev
 `time_usec`, each control divided by its bound magnitude, and reports its cost fraction
 (NAMED_VALUE_FLOAT `COST_FRAC`) and replans (STATUSTEXT). Nothing of `physics/` is imported.
 
+A vehicle on the wall clock (SIM_LOCKSTEP 0, or a vehicle that does not say) has every state
+answered from the current nominal while a replan is solved on a worker thread, taking over a step
+later (`app.runtime.replan_worker`); a lockstep vehicle waits for its controls anyway, so there
+replans take over as the scenario says and the closed loop is the in-process runner's.
+
 UDP may lose, duplicate or reorder datagrams, and a lockstep vehicle re-sends a state whose control
 has not come. So the policy acts once per state, in order: a state seen again (by its `time_usec`,
 which never goes back on a vehicle) gets the control it got the first time, and an older one than
@@ -38,6 +43,7 @@ from tpfc.app.mavlink.companion.client import LinkTimeoutError, VehicleClient
 from tpfc.app.mavlink.link import Link
 from tpfc.app.mavlink.telemetry import STATE_ARRAY
 from tpfc.app.runtime.jsonio import write_json
+from tpfc.app.runtime.replan_worker import beside_the_loop
 from tpfc.app.runtime.sessions import claim
 from tpfc.app.runtime.shutdown import held, signal_name
 from tpfc.controllers.guess.strategies import GuessError
@@ -84,6 +90,7 @@ class Companion:
         self.plans: dict[tuple[bytes, bytes, bytes, float], tuple[Scenario, Policy]] = {}
         self.start, self.online, self.steps, self.retries = 0.0, 0.0, 0, 0  # of the episode flying now
         self.answer = Answer()  # over episodes too: a late state of the last one is older still
+        self.lockstep = False  # the vehicle's SIM_LOCKSTEP
 
     def run(self) -> None:
         self.plan(self.sc)  # the scenario as it stands, while the vehicle starts up
@@ -124,6 +131,7 @@ class Companion:
         rev = v.cfg_rev
         self.answer = Answer()  # a new configuration, or a restarted vehicle whose clock began again
         params, goal = v.read_params(), v.read_goal(pb.cost.goal, self.kind)
+        self.lockstep = params.get("SIM_LOCKSTEP") == 1.0
         nu = pb.model.nu
         needed = {"CTL_PERIOD", "TPFC_REPLAN_THR"} | {
             f"CTL_U{i}_{e}" for i in range(nu) for e in ("MIN", "MAX")
@@ -154,6 +162,7 @@ class Companion:
         if key not in self.plans:
             try:
                 policy = planned_policy(sc, self.opts.method, scenario_guess(sc))
+                policy.build()  # what an episode solves online compiled now, not at its first replan
             except (PlanningError, GuessError) as err:
                 self.vehicle.say(f"planning failed: {err}", mavlink.MAV_SEVERITY_ERROR)
                 if self.opts.arm:  # unattended (`tpfc run`): nobody will change the goal
@@ -187,8 +196,9 @@ class Companion:
         self.start, self.online, self.steps, self.retries, replans = time.monotonic(), 0.0, 0, 0, 0
         end = "failed"
         try:
-            while v.armed:
-                replans = self._answer_states(pb, policy, sigma, replans)
+            with beside_the_loop(policy, waits=self.lockstep):
+                while v.armed:
+                    replans = self._answer_states(pb, policy, sigma, replans)
             end = "disarmed"
         except (KeyboardInterrupt, LinkTimeoutError) as err:
             end = "vehicle lost" if isinstance(err, LinkTimeoutError) else f"interrupted ({signal_name(err)})"
@@ -263,6 +273,7 @@ class Companion:
             "wall_time_s": time.monotonic() - self.start,
             "replans": int(stats.replans[0]),
             "replan_failures": int(stats.replan_failures[0]),
+            "replans_late": int(stats.replans_late[0]) if stats.replans_late.size else 0,
             "online_solves": int(stats.online_solves[0]),
             "retries": self.retries,  # states answered again with the control they had got
             "dropped": dict(self.vehicle.link.dropped),

@@ -80,9 +80,8 @@ class Vehicle:
         self.links = [link for link in (gcs, companion) if link is not None]
         self.companion = companion
         self.kind = vehicle_kind(sc.problem.model.name)
-        self.params = Params(
-            sc, eps=opts.eps, friction=opts.friction, seed=opts.seed, timeout=opts.timeout, retry=opts.retry
-        )
+        self.params = Params(sc, eps=opts.eps, friction=opts.friction, seed=opts.seed, timeout=opts.timeout,
+                             retry=opts.retry, lockstep=opts.lockstep)  # fmt: skip
         self.origin = Origin.from_ints(*opts.origin.to_ints())  # exactly what GPS_GLOBAL_ORIGIN says
         self.nu, self.dt = sc.problem.model.nu, sc.problem.model.dt
         self.next_heartbeat = 0.0

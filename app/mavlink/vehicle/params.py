@@ -5,8 +5,11 @@ command line checks too) and a rule for when it may change; a set outside either
 with the reason. Control bounds may be tightened but never widened past the scenario's (the
 URDF's actuators and the planner's problem are sized for them); the control period is the
 model's time step and is read-only. Noise, friction and seed take effect at the next arming; the
-failsafe timeout and the lockstep retry interval at once. The retry interval comes last, so the
-indices of the parameters before it are those of the vehicles that had no retries.
+failsafe timeout and the lockstep retry interval at once. The retry interval comes after the
+others, so the indices of the parameters before it are those of the vehicles that had no retries,
+and the read-only SIM_LOCKSTEP after it: whether the vehicle waits for each control, which tells a
+companion whether it may solve its replans beside the loop (real time) or must keep the closed
+loop deterministic (lockstep).
 """
 
 from __future__ import annotations
@@ -45,7 +48,15 @@ class Params:
     """An ordered table of parameters (index order is the PARAM_VALUE index)."""
 
     def __init__(
-        self, sc: Scenario, *, eps: float, friction: float, seed: int, timeout: float, retry: float = RETRY_S
+        self,
+        sc: Scenario,
+        *,
+        eps: float,
+        friction: float,
+        seed: int,
+        timeout: float,
+        retry: float = RETRY_S,
+        lockstep: bool = False,
     ) -> None:
         pb = sc.problem
         dt = Limit("CTL_PERIOD", "CTL_PERIOD", pb.model.dt, pb.model.dt, unit="s")
@@ -69,6 +80,9 @@ class Params:
                 table.append(Param(key, float(value), limit, doc, planning=True))
         table.append(_tunable("retry_interval", retry, "lockstep: no control this long (s) → the state again",
                               disarmed_only=False))  # fmt: skip
+        mode = float(lockstep)
+        step = Limit("SIM_LOCKSTEP", "SIM_LOCKSTEP", mode, mode)
+        table.append(Param("SIM_LOCKSTEP", mode, step, "1: lockstep, 0: real time", read_only=True))
         self.table = table
         self.index = {p.name: i for i, p in enumerate(table)}
         self.nu = pb.model.nu
