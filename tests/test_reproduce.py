@@ -74,6 +74,19 @@ def sweep_result(tpfc_active: float = 4.2811) -> dict[str, Any]:
             "tpfc-active": {"slope": 1.96, "ci": [1.92, 2.02], "spread": [2.1, 2.1], "episodes": 200}
         },
         "theory_separation_slope": {"tpfc-active": 2.0},
+        "episode_gap_slopes": {
+            "tpfc-active": {
+                "slope": 3.12,
+                "ci": [2.93, 3.32],
+                "eps": [0.02, 0.04],
+                "median_abs_gap": [0.0111, 0.0903],
+                "episodes": 200,
+                "reference_failed_excluded": 1,
+                "within_floor": [False, False],
+            }
+        },
+        "theory_episode_gap_slope": {"tpfc-active": 3.0},
+        "floor": {"tol": 1e-11, "tight_tol": 1e-12, "resolve": 3.64e-12},
         "throughput": {"nmpc": {"episodes": 1000, "worker_s": 657.9, "episodes_per_s": 1.52}},
     }
 
@@ -97,6 +110,8 @@ def test_a_page_shows_the_results_numbers_formatted() -> None:
     assert "| tlqr | 0.1 | 200 | 2200.1 [2190, 2210] | 1.0301 [1.0211, 1.0391] |" in text
     assert "| nmpc | 0.02 | 200 | 2200.02 [2190, 2210] | — |" in text  # no ratio to itself
     assert "| nmpc | 1000 | 657.9 | 1.52 |" in text
+    assert "| tpfc-active | 3.12 [2.93, 3.32] | 3.0 | 200 | 1 |" in text  # per episode, NMPC failures
+    assert "| tpfc-active | 0.0111 | 0.0903 |" in text and "| 1e-11 | 1e-12 | 3.64e-12 |" in text
     assert "`0123456789ab` (clean)" in text and "2026-12-20T12:00:00+00:00" in text and "Test CPU" in text
     assert "tpfc sweep quadrotor --runs 2" in text and "Provisional" not in text
 

@@ -22,23 +22,24 @@ def _all() -> tuple[Experiment, ...]:
             "quadrotor",
             eps="0.02:0.1:0.02",
             runs=120,
-            minutes=4.0,
+            minutes=7.0,
             note="120 episodes per ε (first published with 200, and nmpc-rti) to fit on 2 cores.",
         ),
         fingerprint(
             "trailers-paper",
             eps="0.002:0.01:0.002",
-            runs=200,
-            minutes=13.0,
-            note="Without nmpc-rti (first published with it), to fit in a quarter of an hour on 2 cores.",
+            runs=100,
+            minutes=12.0,
+            note="100 episodes per ε and without nmpc-rti (first published with 200 and nmpc-rti, at "
+            "the planner's default tolerance), to fit in a quarter of an hour on 2 cores.",
         ),
         fingerprint(
             "car-paper",
             eps="0.001,0.002,0.003,0.004",
-            runs=160,
-            minutes=14.0,
-            note="160 episodes per ε and without nmpc-rti (first published with 200 and nmpc-rti), "
-            "to fit in a quarter of an hour on 2 cores.",
+            runs=100,
+            minutes=16.0,
+            note="100 episodes per ε and without nmpc-rti (first published with 200 and nmpc-rti, at "
+            "the planner's default tolerance), to fit in about a quarter of an hour on 2 cores.",
         ),
         realtime_factor(),
         link_latency(),

@@ -13,6 +13,19 @@ from tpfc.app.reproduce.records import Column, Command, Experiment, Figure, Tabl
 
 PAPER_SYSTEMS = ("car-paper", "trailers-paper", "quadrotor")
 FINGERPRINT_METHODS = "tpfc-active,tpfc,tlqr,ilqg,nmpc"
+# the fingerprints' solver tolerance: every nominal and NMPC solve, three orders below the planner's
+# default, so that the smallest gaps stand clear of the solver's own error (the floor it measures)
+TOL = "1e-11"
+# how the fingerprints' grids were chosen, said on their pages
+GRID_RULE = (
+    "The ε grid is fixed in this record before a run and every ε of it is reported: none is dropped "
+    "after the slopes are seen. A point whose gap lies within 10× of the numerical floor (the "
+    "nominal's cost at the sweep's tolerance against a re-solve at a tighter one) is flagged "
+    "(`within floor`), not removed. The quadrotor's grid spans the paper's small-noise range; the "
+    "grids of car-paper and trailers-paper were lowered in an earlier session, after larger grids "
+    "had shown a spread of the state separation (90th percentile over median) far above its "
+    "small-noise value — a regime check, not a slope — and are kept as they were then."
+)
 TABLE1_METHODS = "tpfc,tpfc-active,tlqr,ilqg,nmpc,nmpc-primal,nmpc-rti"
 METHOD, SCENARIO = label("method"), label("scenario")
 
@@ -148,7 +161,7 @@ def table1(scenario: str, minutes: float) -> Experiment:
 
 def fingerprint(scenario: str, *, eps: str, runs: int, minutes: float, note: str) -> Experiment:
     name = f"fingerprint-{scenario}"
-    grid = ("--methods", FINGERPRINT_METHODS, "--eps", eps, "--runs", str(runs), "--no-replan")
+    grid = ("--methods", FINGERPRINT_METHODS, "--eps", eps, "--runs", str(runs), "--no-replan", "--tol", TOL)
     files = ("--store", f"{{out}}/{name}.sqlite", "--json", "{json}", "--plots", "{out}/plots")
     argv = ("sweep", scenario, *grid, *files)
     figures = [Figure(f"plots/{scenario}-fingerprint.png", "the fingerprint in the costs and in the states")]
@@ -166,7 +179,11 @@ def fingerprint(scenario: str, *, eps: str, runs: int, minutes: float, note: str
         "antithetic pairs (the paper claims 3 for T-PFC, 2 for T-LQR and iLQG; a law exact to first "
         "order gives 4 on the average, the ε³ term being odd in the noise). In the states: the median "
         "over paired episodes of max_t ‖x_t − x_t^NMPC‖∞ and its slope (theory: 2 for T-PFC, 1 for a "
-        "law whose gain is wrong at first order), with the spread (90th percentile over median).",
+        "law whose gain is wrong at first order), with the spread (90th percentile over median). Per "
+        "episode: the median over paired episodes of |J − J_NMPC| and its slope (theory: 3 for T-PFC, "
+        "whose leading error term is odd in the noise, 2 for a law whose gain is wrong at first "
+        "order); episodes where an NMPC solve failed are left out and counted. Every solve at "
+        f"tolerance {TOL}. " + GRID_RULE,
         tables=(
             Table(
                 "slopes.*",
@@ -177,6 +194,36 @@ def fingerprint(scenario: str, *, eps: str, runs: int, minutes: float, note: str
                     Column("clean episodes per ε", "clean_episodes", "d"),
                 ),
                 "The fingerprint in the costs.",
+            ),
+            Table(
+                "episode_gap_slopes.*",
+                (
+                    METHOD,
+                    Column("per-episode slope [95 %]", "slope", ".2f", ci="ci"),
+                    Column("theory", "/theory_episode_gap_slope.$0", ".1f"),
+                    Column("paired episodes", "episodes", "d"),
+                    Column("NMPC failed, left out", "reference_failed_excluded", "d"),
+                ),
+                "The fingerprint per episode: the median of |J − J_NMPC| over paired episodes.",
+            ),
+            Table(
+                "episode_gap_slopes.*",
+                (METHOD, Column("ε = {}", "median_abs_gap", ".3g", each="eps")),
+                "The median per-episode |J − J_NMPC| per ε.",
+            ),
+            Table(
+                "episode_gap_slopes.*",
+                (METHOD, Column("ε = {}", "within_floor", "", each="eps")),
+                "Within 10× of the numerical floor, per ε.",
+            ),
+            Table(
+                "",
+                (
+                    Column("tolerance", "floor.tol", "g"),
+                    Column("tighter", "floor.tight_tol", "g"),
+                    Column("nominal's |ΔJ| (the floor)", "floor.resolve", ".3g"),
+                ),
+                "The sweep's numerical floor.",
             ),
             Table(
                 "separation.*",
@@ -205,6 +252,7 @@ def fingerprint(scenario: str, *, eps: str, runs: int, minutes: float, note: str
                     Column("collision rate", "collision_rate", ".3f", ci="collision_rate_ci"),
                     Column("goal rate", "goal_rate", ".3f", ci="goal_rate_ci"),
                     Column("diverged rate", "diverged_rate", ".3f"),
+                    Column("solver failures", "solver_failures", "d"),
                 ),
                 "Every method at every ε.",
             ),
