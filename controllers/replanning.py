@@ -39,6 +39,8 @@ from tpfc.controllers.problem import Problem
 from tpfc.controllers.takeover import Executor, Inline, Pending
 from tpfc.controllers.warmstart import FirstOrderStart, ahead
 
+TIGHT_TOL = 1e-10  # the tolerance of the re-solve a replan is compared with (`mean_cost_gap`)
+
 
 @dataclass(frozen=True)
 class ReplanRule:
@@ -93,6 +95,15 @@ def cost_gaps(records: list[ReplanRecord], planner: Planner) -> np.ndarray:
             continue
         gaps[k] = abs(r.cost - best) / max(abs(best), 1e-12)
     return gaps
+
+
+def mean_cost_gap(policy: Replanning, tol: float = TIGHT_TOL) -> float | None:
+    """The mean `cost_gaps` of the policy's recorded replans to re-solves at tolerance `tol` by a
+    planner of its solver (None without a replan, or when every re-solve failed)."""
+    if not policy.records:
+        return None
+    gaps = cost_gaps(policy.records, Planner(policy.problem, policy.planner.solver, tol=tol))
+    return float(np.nanmean(gaps)) if np.isfinite(gaps).any() else None
 
 
 class Replanning(OwnPlanner, AffineFeedback):

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests.helpers import planned, scenario
+from tpfc.app.experiments.bench import bench
 from tpfc.app.experiments.runner import run_episodes
 from tpfc.app.plants.model import ModelPlant
 from tpfc.controllers.planner import Planner
@@ -95,3 +96,12 @@ def test_replans_cost_what_a_cold_tight_re_solve_from_the_same_state_costs() -> 
     assert np.all(cost_gaps(records, tight) < 1e-6)
     dearer = [dataclasses.replace(r, cost=1.01 * r.cost) for r in records[:1]]
     assert cost_gaps(dearer, tight)[0] == pytest.approx(0.01, rel=1e-4)
+
+
+def test_bench_reports_the_replans_cost_gap_beside_their_mean_time() -> None:
+    rows = bench(scenario("quadrotor"), ["tpfc-active", "ilqg"], runs=8, eps=0.2, seed=0).to_json()["methods"]
+    assert isinstance(rows, dict)
+    active, ilqg = rows["tpfc-active"], rows["ilqg"]
+    assert active["replans_mean"] > 0 and active["replan_mean_s"] > 0
+    assert 0 <= active["replan_cost_gap"] < 1e-6
+    assert ilqg["replan_cost_gap"] is None  # iLQG never replans

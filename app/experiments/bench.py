@@ -35,6 +35,7 @@ from tpfc.app.experiments.statistics import Interval, paired_ratio
 from tpfc.app.experiments.summary import Summary, summary, with_interval
 from tpfc.app.plants import Plant
 from tpfc.controllers.ilqg import CONVERGED as ILQG_CONVERGED
+from tpfc.controllers.replanning import Replanning, mean_cost_gap
 
 HEADLINE = (REFERENCE.name, "tpfc")  # the paper's Table I ratio: NMPC's total time over T-PFC's
 CONVERGED = ("Solve_Succeeded", *ILQG_CONVERGED)  # an optimum: Ipopt's tolerance met, or iLQG's stop
@@ -54,6 +55,7 @@ class Timing:
     mc_s: float
     replan_mean_s: float | None
     replan_iterations_mean: float | None
+    replan_cost_gap: float | None = None  # mean relative gap of a replan to a cold, tight re-solve
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -96,6 +98,7 @@ class BenchRow:
             "online_per_step_replans_s": t.online_per_step_replans_s,
             "mc_s": t.mc_s,
             "replan_mean_s": t.replan_mean_s,
+            "replan_cost_gap": t.replan_cost_gap,
             "replan_iterations_mean": t.replan_iterations_mean,
             "nominal_cost": self.nominal_cost,
             "converged": self.converged,
@@ -171,6 +174,8 @@ def _time(sc: Scenario, method: str, guess: Guess, setup: Setup) -> BenchRow:
     policy.build()  # compile now, so that plan_s is the solve alone
     build_s = time.perf_counter() - start
     policy.plan(pb.x0)
+    if isinstance(policy, Replanning):
+        policy.recording = True  # the batch's replans, for their cost gap
     single = run_on(sc, policy, [0], plant=plant, eps=eps, seed=seed)
     feedback_s = (single.online_s - policy.stats().replan_time_s) / pb.N
     start = time.perf_counter()
@@ -188,6 +193,7 @@ def _time(sc: Scenario, method: str, guess: Guess, setup: Setup) -> BenchRow:
         mc_s=mc_s,
         replan_mean_s=stats.replan_mean_s,
         replan_iterations_mean=int(stats.iterations.sum()) / stats.solves if stats.solves else None,
+        replan_cost_gap=mean_cost_gap(policy) if isinstance(policy, Replanning) else None,
     )
     return BenchRow(
         timing=timing,
@@ -270,3 +276,5 @@ def print_bench(out: Bench) -> None:
                 f"NMPC / {method} online time per step: {r.against.nmpc_over_online:.3g}x on episode 0, "
                 f"{r.against.nmpc_over_online_replans:.3g}x with the batch's replans averaged in"
             )
+        if (gap := r.timing.replan_cost_gap) is not None:
+            print(f"{method}: a replan's cost within {gap:.2g} (mean, relative) of a cold, tight re-solve")
