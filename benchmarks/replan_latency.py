@@ -14,12 +14,12 @@ Run: python benchmarks/replan_latency.py [--json FILE] [--runs 20] [--skip-link]
    solve (the default), uncapped, the cold backend from the first-order start, and 1, 2 or 4 SQP
    steps of nmpc-rti's machinery (HPIPM) from it; mean time, mean and largest cost gap, and the
    share of replans within 1e-3 of the re-solve.
-3. `gil`: a feedback step of the policy on the main thread (median, p99, max) alone and while a
-   worker thread solves replans back to back (`app.runtime.replan_worker`).
+3. `feedback_step`: a feedback step of the policy on the main thread (median, p99, max) alone and
+   while a worker thread solves replans back to back (`app.runtime.replan_worker`).
 4. `link`: `tpfc run car --eps 0.3 --gcs none` per seed, in lockstep and in real time, with the
-   scenario's replans and without (a copy of it whose threshold never fires): the vehicle's
-   state → control latency (median, p99, max over every step), replans, late replans (real time:
-   taken over after their step), stale controls dropped, the goal reached.
+   scenario's replans and without (a copy of it whose threshold, 100, the largest allowed, never
+   fires): the vehicle's state → control latency (median, p99, max over every step), replans,
+   late replans (real time: taken over after their step), stale controls dropped, the goal reached.
 """
 
 from __future__ import annotations
@@ -68,27 +68,31 @@ def replan_cost(name: str, eps: float, runs: int) -> dict[str, object]:
     pb, guess = sc.problem, scenario_guess(sc)
     nmpc = planned_policy(sc, "nmpc", guess)
     step_s = run_episodes(pb, nmpc, ModelPlant(pb, eps, 0), [0]).online_s / pb.N
-    out: dict[str, object] = {"eps": eps, "runs": runs, "nmpc_step_s": step_s}
+    methods = {}
     for method in METHODS:
         policy = planned_policy(sc, method, guess)
         assert isinstance(policy, Replanning)
         policy.recording = True
         run_episodes(pb, policy, ModelPlant(pb, eps, 0), range(runs))
-        stats, its = policy.stats(), np.array([r.iterations for r in policy.records])
-        mean_s, times = stats.replan_mean_s, np.array([r.time_s for r in policy.records])
-        gaps = cost_gaps(policy.records, tight_planner(policy)) if policy.records else np.zeros(0)
-        out[method] = {
+        stats, records = policy.stats(), policy.records
+        its, times = np.array([r.iterations for r in records]), np.array([r.time_s for r in records])
+        gaps = cost_gaps(records, tight_planner(policy)) if records else np.zeros(0)
+        mean_s, median_s = stats.replan_mean_s, float(np.median(times)) if times.size else None
+        methods[method] = {
+            "eps": eps,
+            "nmpc_step_s": step_s,
             "replans": int(stats.replans.sum()),
             "failures": int(stats.replan_failures.sum()),
             "replan_mean_s": mean_s,
             "in_nmpc_steps": mean_s / step_s if mean_s is not None else None,
-            "replan_median_s": float(np.median(times)) if times.size else None,
-            "median_in_nmpc_steps": float(np.median(times)) / step_s if times.size else None,
+            "replan_median_s": median_s,
+            "median_in_nmpc_steps": median_s / step_s if median_s is not None else None,
             "iterations_median": float(np.median(its)) if its.size else None,
             "iterations_max": int(its.max()) if its.size else None,
             "cost_gap_mean": float(np.nanmean(gaps)) if gaps.size else None,
         }
-    return out
+        print(f"{name} {method}: {methods[method]}", flush=True)
+    return {"eps": eps, "runs": runs, "nmpc_step_s": step_s, "methods": methods}
 
 
 def tail_cost(pb: Problem, plan: Plan, t0: int) -> float:
@@ -145,7 +149,7 @@ def candidates(runs: int) -> dict[str, dict[str, float]]:
     return out
 
 
-def gil(seconds: float = 2.0) -> dict[str, float]:
+def feedback_step(seconds: float = 2.0) -> dict[str, dict[str, float]]:
     sc = load_scenario("car-paper")
     policy = planned_policy(sc, "tpfc-active", scenario_guess(sc))
     assert isinstance(policy, Replanning)
@@ -177,10 +181,10 @@ def gil(seconds: float = 2.0) -> dict[str, float]:
     beside = feedback(time.perf_counter() + seconds)
     stop.set()
     worker.close()
-    out = {"solves_meanwhile": solves[0], "switch_interval_s": sys.getswitchinterval()}
-    for label, t in (("alone", alone), ("beside_a_solve", beside)):
-        out |= {f"{label}_median_s": float(np.median(t)), f"{label}_p99_s": float(np.percentile(t, 99))}
-        out[f"{label}_max_s"] = float(t.max())
+    out: dict[str, dict[str, float]] = {}
+    for label, t in (("alone", alone), ("beside a solving worker", beside)):
+        out[label] = {"steps": t.size, "median_s": float(np.median(t)), "p99_s": float(np.percentile(t, 99))}
+        out[label] |= {"max_s": float(t.max()), "solves_meanwhile": solves[0] if t is beside else 0}
     return out
 
 
@@ -188,7 +192,7 @@ def without_replans(name: str, folder: Path) -> Path:
     """A copy of a bundled scenario whose replanning threshold never fires (mesh paths made absolute)."""
     path = load_scenario(name).path
     text = re.sub(r'"(\.\./[^"]+)"', lambda m: f'"{(path.parent / m.group(1)).resolve()}"', path.read_text())
-    text = re.sub(r"(?ms)^\[replan\].*?(?=^\[|\Z)", "", text) + "\n[replan]\nthreshold = 1e9\n"
+    text = re.sub(r"(?ms)^\[replan\].*?(?=^\[|\Z)", "", text) + "\n[replan]\nthreshold = 100.0\n"
     copy = folder / f"{name}.toml"
     copy.write_text(text)
     return copy
@@ -230,8 +234,8 @@ def link(seeds: list[int], eps: float) -> dict[str, dict[str, object]]:
                     "latency_median_ms": float(np.median(lat)) * 1e3,
                     "latency_p99_ms": float(np.percentile(lat, 99)) * 1e3,
                     "latency_max_ms": float(lat.max()) * 1e3,
-                    "replans": [r["replans"] for r in runs],
-                    "late": [r["late"] for r in runs],
+                    "replans": sum(int(str(r["replans"])) for r in runs),
+                    "late": sum(int(str(r["late"])) for r in runs),
                     "stale_controls": sum(int(str(r["stale"])) for r in runs),
                     "reached_goal": sum(bool(r["reached_goal"]) for r in runs),
                 }
@@ -248,16 +252,12 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     result: dict[str, object] = {"date": datetime.date.today().isoformat(), "runs": args.runs}
-    cost = {name: replan_cost(name, eps, args.runs) for name, eps in SYSTEMS.items()}
-    for name, row in cost.items():
-        for method in METHODS:
-            print(f"{name} {method}: {row[method]} (NMPC step {row['nmpc_step_s'] * 1e3:.1f} ms)", flush=True)
-    result["replan_cost"] = cost
+    result["replan_cost"] = {name: replan_cost(name, eps, args.runs) for name, eps in SYSTEMS.items()}
     result["candidates"] = ways = candidates(args.runs)
     for way, row in ways.items():
         print(f"candidate {way}: {row}", flush=True)
-    result["gil"] = gil()
-    print(f"gil: {result['gil']}", flush=True)
+    result["feedback_step"] = feedback = feedback_step()
+    print(f"feedback step: {feedback}", flush=True)
     if not args.skip_link:
         result["link"] = link([int(s) for s in args.link_seeds.split(",")], args.link_eps)
     if args.json is not None:
