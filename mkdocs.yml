@@ -80,6 +80,7 @@ nav:
   - Concepts:
       - The method: concepts.md
       - Physics: physics.md
+      - Replans beside the loop: replans.md
   - Scenarios: scenarios.md
   - Command reference: commands.md
   - Python API:
