@@ -215,7 +215,7 @@ def test_list_shows_every_experiment_its_commands_and_time(capsys: pytest.Captur
     assert (
         "tpfc sweep quadrotor --methods tpfc-active,tpfc,tlqr,ilqg,nmpc --eps 0.02:0.1:0.02 --runs 120" in out
     )
-    assert "python benchmarks/soak.py --scenario car --episodes 200" in out
+    assert "python benchmarks/soak.py --scenario car --episodes 50" in out
     assert "clean commit of main" in out
 
 

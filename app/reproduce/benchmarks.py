@@ -1,4 +1,5 @@
-"""The experiments that run a script of benchmarks/: PyBullet's speed, the link's, under loss, the soak."""
+"""The experiments that run a script of benchmarks/: PyBullet's speed, the link's, under loss, the
+soak, replans beside the loop."""
 
 from __future__ import annotations
 
@@ -76,10 +77,10 @@ def link_loss() -> Experiment:
     return Experiment(
         name="link-loss",
         title="The link under loss",
-        commands=(Command(("--json", "{json}"), script="benchmarks/link_loss.py"),),
-        minutes=9.0,
+        commands=(Command(("--episodes", "2", "--json", "{json}"), script="benchmarks/link_loss.py"),),
+        minutes=6.0,
         summary="One `tpfc sim` and one `tpfc control --arm` on loopback through the tests' UDP relay, "
-        "which drops the given share of the datagrams each way; three seeded car episodes per point "
+        "which drops the given share of the datagrams each way; two seeded car episodes per point "
         "(ε = 0.05, seed 0), lockstep and real time. Completed: no failsafe; in lockstep, identical: "
         "the whole trajectory equals the same episode's at 0 % loss bit for bit. Retries: states the "
         "vehicle re-sent because their control had not come (CTL_RETRY 0.1 s). Latency at the vehicle, "
@@ -92,7 +93,7 @@ def link_loss() -> Experiment:
 
 
 def soak() -> Experiment:
-    runs = (("car", "200"), ("trailers", "5"), ("quadrotor", "5"))
+    runs = (("car", "50"), ("trailers", "5"), ("quadrotor", "5"))
     return Experiment(
         name="soak",
         title="Soak: many lockstep episodes of one vehicle and one companion",
@@ -105,7 +106,8 @@ def soak() -> Experiment:
             )
             for s, k in runs
         ),
-        minutes=6.0,
+        minutes=3.0,
+        note="50 car episodes (first published with 200) to fit beside the other experiments on 2 cores.",
         summary="One `tpfc sim --lockstep` and one `tpfc control --arm` on loopback, no ground station, "
         "running K episodes (ε = 0, seed 0), with resident memory (VmRSS) and file sizes sampled every "
         "second: flat memory and a constant disk cost per episode are what a long-running vehicle needs.",
@@ -126,5 +128,77 @@ def soak() -> Experiment:
                     Column("records KB / episode", "record_bytes_per_episode", ".0f*1e-3"),
                 ),
             ),
+        ),
+    )
+
+
+def replan_latency() -> Experiment:
+    ms = ".1f*1e3"
+    latency = (
+        label("episodes"),
+        Column("replans", "replans", "d"),
+        Column("late", "late", "d"),
+        Column("stale controls", "stale_controls", "d"),
+        Column("at the goal", "reached_goal", "d"),
+        Column("latency median ms", "latency_median_ms", ".2f"),
+        Column("p99 ms", "latency_p99_ms", ".2f"),
+        Column("max ms", "latency_max_ms", ".1f"),
+    )
+    return Experiment(
+        name="replan-latency",
+        title="Replans beside the loop",
+        commands=(Command(("--json", "{json}"), script="benchmarks/replan_latency.py"),),
+        minutes=10.0,
+        summary="What a replan costs against an NMPC step (NMPC's online time per step on episode 0) on "
+        "the three paper systems, from the replans of 20 model-plant episodes per method (seed 0, ε where "
+        "replans happen), with their mean relative cost gap to a cold re-solve at tolerance 1e-10 from "
+        "the same state; cheaper ways to replan car-paper's replans; a feedback step on the main thread "
+        "alone and beside a worker thread solving replans; and `tpfc run car --eps 0.3 --gcs none`, "
+        "seeds 0 and 1, in lockstep and real time, with the scenario's replans and without: the "
+        "vehicle's state → control latency over every step, late replans (real time: taken over after "
+        "their step, re-aligned), stale controls. docs/replans.md explains the machinery.",
+        tables=(
+            Table(
+                "replan_cost.*.methods.*",
+                (
+                    label("system"),
+                    Column("method", "$1", ""),
+                    Column("ε", "eps", "g"),
+                    Column("replans", "replans", "d"),
+                    Column("NMPC step ms", "nmpc_step_s", ms),
+                    Column("replan mean ms", "replan_mean_s", ms),
+                    Column("in NMPC steps", "in_nmpc_steps", ".2f"),
+                    Column("replan median ms", "replan_median_s", ms),
+                    Column("in NMPC steps", "median_in_nmpc_steps", ".2f"),
+                    Column("iterations median", "iterations_median", ".1f"),
+                    Column("max", "iterations_max", "d"),
+                    Column("cost gap", "cost_gap_mean", ".1e"),
+                ),
+                caption="The replan cost (a replan with its gains) against NMPC's step.",
+            ),
+            Table(
+                "candidates.*",
+                (
+                    label("car-paper's replans of tpfc-active by"),
+                    Column("mean ms", "mean_s", ms),
+                    Column("cost gap mean", "gap_mean", ".1e"),
+                    Column("max", "gap_max", ".1e"),
+                    Column("within 1e-3", "within_1e-3", ".2f"),
+                ),
+                caption="Other ways to solve the same replans, against the cold 1e-10 re-solve.",
+            ),
+            Table(
+                "feedback_step.*",
+                (
+                    label("a feedback step"),
+                    Column("steps", "steps", "d"),
+                    Column("median ms", "median_s", ".3f*1e3"),
+                    Column("p99 ms", "p99_s", ".3f*1e3"),
+                    Column("max ms", "max_s", ".2f*1e3"),
+                    Column("solves meanwhile", "solves_meanwhile", "d"),
+                ),
+                caption="A feedback step on the main thread, alone and while a worker thread solves.",
+            ),
+            Table("link.*", latency, caption="tpfc run car --eps 0.3, seeds 0 and 1."),
         ),
     )
