@@ -99,8 +99,13 @@ nav:
       - Fingerprint, quadrotor: results/fingerprint-quadrotor.md
       - Fingerprint, car-paper: results/fingerprint-car-paper.md
       - Fingerprint, trailers-paper: results/fingerprint-trailers-paper.md
+      - Physics, car: results/physics-car.md
+      - Physics, trailers: results/physics-trailers.md
+      - Physics, paths: results/physics-paths.md
       - Real-time factor: results/realtime-factor.md
       - Link latency: results/link-latency.md
+      - Link under loss: results/link-loss.md
+      - Replans beside the loop: results/replan-latency.md
       - Soak: results/soak.md
   - Architecture: architecture.md
   - Development: development.md

@@ -12,6 +12,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -126,3 +127,24 @@ def fabricated(
         u=np.zeros((n, 1, 1)),
         online_s=0.0,
     )
+
+
+def record(name: str, result: Any) -> dict[str, Any]:
+    """A results file as `reproduce` writes it, around a hand-built result."""
+    return {
+        "experiment": name,
+        "command": [["tpfc", "sweep", "quadrotor", "--runs", "2"]],
+        "commit": {"sha": "0123456789abcdef0123456789abcdef01234567", "dirty": False},
+        "date": "2026-12-20T12:00:00+00:00",
+        "machine": {
+            "cpu": "Test CPU",
+            "cores": 2,
+            "os": "Linux",
+            "python": "3.11.7",
+            "packages": {"numpy": "2.4.6"},
+            "load_average": [0.5, 0.5, 0.5],
+        },
+        "wall_s": 12.0,
+        "figures": [],
+        "result": result,
+    }

@@ -14,6 +14,7 @@ from typing import Any
 
 import pytest
 
+from tests.helpers import record
 from tpfc.app.cli import main
 from tpfc.app.reproduce.check import check
 from tpfc.app.reproduce.experiments import EXPERIMENTS
@@ -26,27 +27,6 @@ from tpfc.app.runtime.jsonio import write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = {"experiment", "command", "commit", "date", "machine", "result"}
-
-
-def record(name: str, result: Any) -> dict[str, Any]:
-    """A results file as `reproduce` writes it, around a hand-built result."""
-    return {
-        "experiment": name,
-        "command": [["tpfc", "sweep", "quadrotor", "--runs", "2"]],
-        "commit": {"sha": "0123456789abcdef0123456789abcdef01234567", "dirty": False},
-        "date": "2026-12-20T12:00:00+00:00",
-        "machine": {
-            "cpu": "Test CPU",
-            "cores": 2,
-            "os": "Linux",
-            "python": "3.11.7",
-            "packages": {"numpy": "2.4.6"},
-            "load_average": [0.5, 0.5, 0.5],
-        },
-        "wall_s": 12.0,
-        "figures": [],
-        "result": result,
-    }
 
 
 def fit(slope: float, lo: float, hi: float, gaps: list[float]) -> dict[str, Any]:

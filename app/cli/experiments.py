@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from tpfc.app.cli.common import (
@@ -65,7 +66,8 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     sweep_args = {"seed": args.seed, "runs": args.runs, "eps_grid": grid}
     write_json_to(args.json, with_null_count(rep.to_json() | sweep_args))
     if args.plots:
-        for path in write_figures(store, sc, args.plots, methods=labels, selection=selection):
+        drawn = (None, replace(selection, runs=None)) if args.plot_stored else (labels, selection)
+        for path in write_figures(store, sc, args.plots, methods=drawn[0], selection=drawn[1]):
             print(f"wrote {path}")
     store.close()
 
@@ -98,6 +100,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--workers", type=int, help="processes (default: one per core)")
     s.add_argument("--cluster", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
     s.add_argument("--plots", type=Path, help="directory for the figures (PNG and PDF)")
+    s.add_argument(
+        "--plot-stored",
+        action="store_true",
+        help="the figures draw every method the store holds for the scenario, each over all its "
+        "episodes at the grid and seed, not only --methods over the first --runs (a store filled "
+        "by sweeps of different --runs, e.g. NMPC at fewer episodes than T-PFC)",
+    )
     s.add_argument("--json", type=Path, help="write the table and the fingerprint's slopes here")
     s.add_argument(
         "--noise",

@@ -110,6 +110,23 @@ def median_ci(
     return float(np.median(c)), _percentiles(boot, confidence)
 
 
+def mean_ci(
+    counts: Sequence[float] | np.ndarray,
+    *,
+    confidence: float = CONFIDENCE,
+    resamples: int = RESAMPLES,
+    seed: int = SEED,
+    groups: Groups = None,
+) -> tuple[float, Interval]:
+    """Mean of per-episode counts (replans, solves: always finite, unlike costs) and its
+    percentile-bootstrap interval; NaN where a count is unknown (NaN) or there are none."""
+    c = np.asarray(counts, dtype=float)
+    if c.size == 0 or np.isnan(c).any():
+        return float("nan"), (float("nan"), float("nan"))
+    weights = bootstrap_weights(c.size, resamples, seed, groups)
+    return float(c.mean()), _percentiles(weights @ c / weights.sum(axis=1), confidence)
+
+
 def wilson(successes: int, n: int, confidence: float = CONFIDENCE) -> Interval:
     """Wilson score interval of a binomial rate (without continuity correction); (0, 1) for n = 0."""
     if n == 0:

@@ -12,6 +12,7 @@ from tpfc.app.experiments.statistics import (
     Groups,
     Interval,
     finite_mean,
+    mean_ci,
     median_ci,
     rate,
     trimmed_mean,
@@ -33,8 +34,9 @@ class Summary:
     cost with its percentile-bootstrap interval, the finite-only and trimmed means with the
     episodes they leave out, and the rates with their Wilson intervals (`statistics`). The online
     solves are the NLP solves the method made in its episodes (T-PFC, T-LQR: replans; NMPC: one
-    a step; iLQG: none); a failure is any status but success, Ipopt's acceptable level included,
-    and the failure rate is over solves, with its Wilson interval (0 of none: 0, interval [0, 1]).
+    a step; iLQG: none), their mean per episode with its percentile-bootstrap interval; a failure
+    is any status but success, Ipopt's acceptable level included, and the failure rate is over
+    solves, with its Wilson interval (0 of none: 0, interval [0, 1]).
     Counts a store did not record are None, and their mean and rate NaN."""
 
     runs: int
@@ -53,6 +55,7 @@ class Summary:
     diverged_rate_ci: Interval
     replans_mean: float
     online_solves_mean: float
+    online_solves_mean_ci: Interval
     solver_failures: int | None
     solver_failure_rate: float
     solver_failure_rate_ci: Interval
@@ -124,6 +127,7 @@ def summary(o: Outcomes, groups: Groups = None) -> Summary:
         diverged_rate_ci=diverged_ci,
         replans_mean=float(np.mean(o.replans)) if np.size(o.replans) else float("nan"),
         online_solves_mean=solves_mean,
+        online_solves_mean_ci=mean_ci(o.online_solves, groups=groups)[1],
         solver_failures=failures,
         solver_failure_rate=failure_rate,
         solver_failure_rate_ci=failure_ci,

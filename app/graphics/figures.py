@@ -2,8 +2,10 @@
 
 The median cost against ε per method with its 95 % bootstrap band (a diverged episode ranks
 worst; log scale when the costs span decades), the median normalised by the method's nominal
-cost, the collision rate with its Wilson band and the replans against ε, the nominal and the
-averaged closed-loop controls (the paper's Fig. 3), closed-loop paths over the world
+cost, the collision rate with its Wilson band and the replans against ε, the online NLP solves
+per episode (mean, bootstrap band) beside the goal rate (Wilson band) against ε — the paper's
+Fig. 1(b), NMPC's solve at every step against T-PFC's replans —, the nominal and the averaged
+closed-loop controls (the paper's Fig. 3), closed-loop paths over the world
 (Figs. 4–6), and the theory's fingerprint: |mean paired J − J_NMPC| on the clean episodes
 against ε on log-log axes, with the fitted slopes and their bootstrap intervals, and dashed the
 median per-episode |J − J_NMPC| with its band and slope (`experiments.analysis`), beside the same
@@ -51,6 +53,12 @@ def _per_method(rows: list[Row]) -> dict[str, dict[str, np.ndarray]]:
             ("coll_lo", s.collision_rate_ci[0]),
             ("coll_hi", s.collision_rate_ci[1]),
             ("replans", s.replans_mean),
+            ("solves", s.online_solves_mean),
+            ("solves_lo", s.online_solves_mean_ci[0]),
+            ("solves_hi", s.online_solves_mean_ci[1]),
+            ("goal", s.goal_rate),
+            ("goal_lo", s.goal_rate_ci[0]),
+            ("goal_hi", s.goal_rate_ci[1]),
         ):
             d.setdefault(key, []).append(value)
     return {m: {k: np.asarray(v, dtype=float) for k, v in d.items()} for m, d in out.items()}
@@ -60,6 +68,24 @@ def _log_if_wide(ax: plt.Axes, values: np.ndarray) -> None:
     finite = values[np.isfinite(values) & (values > 0)]
     if finite.size and finite.max() / finite.min() > 100:
         ax.set_yscale("log")
+
+
+def _solves_figure(data: dict[str, dict[str, np.ndarray]], out: Path, *, stem: str, title: str) -> list[Path]:
+    """The paper's Fig. 1(b): online solves per episode against ε, where the goal rate beside it
+    shows up to which noise the counts are those of episodes that still reach the goal."""
+    fig, (ax, axg) = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    for method, d in data.items():
+        (line,) = ax.plot(d["eps"], d["solves"], "o-", label=method)
+        ax.fill_between(d["eps"], d["solves_lo"], d["solves_hi"], color=line.get_color(), alpha=0.15)
+        axg.plot(d["eps"], d["goal"], "o-", color=line.get_color(), label=method)
+        axg.fill_between(d["eps"], d["goal_lo"], d["goal_hi"], color=line.get_color(), alpha=0.15)
+    ax.set_yscale("symlog", linthresh=0.1)  # T-PFC's few replans and NMPC's hundreds of solves
+    ax.set(xlabel="noise level ε", ylabel="online NLP solves per episode (mean)")
+    ax.set_title(f"{title}: solves online (band: 95 % bootstrap)")
+    axg.set(xlabel="noise level ε", ylabel="goal rate", ylim=(-0.02, 1.02))
+    axg.set_title("episodes reaching the goal (band: Wilson 95 %)")
+    ax.legend(fontsize=7)
+    return _save(fig, out, stem)
 
 
 def write_figures(
@@ -106,6 +132,7 @@ def write_figures(
     axr.set_yscale("symlog")
     ax.legend(fontsize=7)
     written += _save(fig, out, f"{name}-collisions-replans")
+    written += _solves_figure(data, out, stem=f"{name}-solves", title=f"{name} ({store.plant()})")
 
     top = max(max(d["eps"]) for d in data.values())
     model = sc.problem.model

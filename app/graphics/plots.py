@@ -66,15 +66,15 @@ def plot_run(
     pos = problem.point_positions(nominal_x)
     for name, p in pos.items():
         ax.plot(p[:, 0], p[:, 1], lw=2 if name == next(iter(pos)) else 1, label=f"nominal {name}")
-    if driven_x is not None:
-        for k, xs in enumerate(driven_x[:20]):
+    if driven_x is not None:  # every episode, fainter the more there are
+        for k, xs in enumerate(driven_x):
             p = problem.point_positions(xs)[next(iter(pos))]
             ax.plot(
                 p[:, 0],
                 p[:, 1],
                 color="k",
                 lw=0.6,
-                alpha=0.4,
+                alpha=min(0.4, 8 / len(driven_x)),
                 label="closed loop" if k == 0 else None,
             )
     ax.plot(*problem.x0[:2], "go", label="start")

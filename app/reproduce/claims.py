@@ -13,6 +13,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from tpfc.app.reproduce.physics import GRID, PHYSICS_SYSTEMS, solves_ratio
 from tpfc.app.reproduce.values import PathError, Reference, lookup
 
 Results = Mapping[str, Mapping[str, Any]]  # experiment name -> its results file
@@ -135,6 +136,45 @@ def replans_claim(results: Results) -> str | None:
     return f"**not confirmed**: up to {max(rates):.2f} replans an episode"
 
 
+FEWER, HIGH_NOISE = 8.0, 0.25  # Fig. 1(b): NMPC re-solves eight times as often for ε > 0.25
+TPFCS = ("tpfc", "tpfc-active")
+
+
+def _times(ratio: float) -> str:
+    return "∞×" if ratio == float("inf") else f"{ratio:.1f}×"
+
+
+def fewer_replans_claim(results: Results) -> str | None:
+    """Fig. 1(b) on physics: NMPC's mean solves per episode over each T-PFC's, at every ε > 0.25 of
+    both worlds; against T-PFC's interval's upper end too, so a verdict holds beyond the sampling."""
+    ratios: list[tuple[float, float, str]] = []  # (ratio, at T-PFC's upper end, where)
+    for s in PHYSICS_SYSTEMS:
+        for e in (e for e in GRID if e > HIGH_NOISE):
+            nmpc = value(results, f"physics-{s}", f"nmpc.table[method=nmpc,eps={e:g}].online_solves_mean")
+            for m in TPFCS:
+                row = value(results, f"physics-{s}", f"sweep.table[method={m},eps={e:g}]")
+                if nmpc is None or row is None or row["online_solves_mean"] is None:
+                    return None
+                mean, hi = row["online_solves_mean"], row["online_solves_mean_ci"][1]
+                ratio = nmpc / mean if mean else float("inf")
+                bound = nmpc / hi if hi else float("inf")
+                ratios.append((ratio, bound, f"`{m}` on {s} at ε = {e:g}"))
+    least, where = min((r, w) for r, _, w in ratios)
+    bound, bound_where = min((b, w) for _, b, w in ratios)
+    if bound >= FEWER:
+        return (
+            f"**confirmed** in PyBullet: at every ε > {HIGH_NOISE:g} on both worlds NMPC solves at least "
+            f"{_times(bound)} as often as either T-PFC, its solves taken at the upper end of their 95 % "
+            "interval"
+        )
+    if least >= FEWER:
+        return (
+            f"**confirmed on the means** (at least {_times(least)}), not beyond their intervals: "
+            f"{_times(bound)} against the upper end of {bound_where}'s"
+        )
+    return f"**not confirmed**: NMPC solves only {_times(least)} as often as {where}"
+
+
 def tlqr_claim(results: Results) -> str | None:
     ratio = value(results, "table1-car-paper", "methods.tlqr.median_ratio")
     if ratio is None:
@@ -151,6 +191,18 @@ def _per_system(method: str, key: str) -> str:
     return ", ".join(
         f"ε^{{fingerprint-{s}:{key}.{method}.slope:.2f}} {{fingerprint-{s}:{key}.{method}.ci:.2f}} on {name}"
         for s, name in SYSTEMS.items()
+    )
+
+
+def _solves_ratios() -> str:
+    """NMPC's solves over each T-PFC's per world and ε > 0.25, as references."""
+    high = [e for e in GRID if e > HIGH_NOISE]
+    return "; ".join(
+        f"{s}: "
+        + ", ".join(
+            f"`{m}` " + ", ".join(f"{{physics-{s}:{solves_ratio(m, e)}:.1f}}×" for e in high) for m in TPFCS
+        )
+        for s in PHYSICS_SYSTEMS
     )
 
 
@@ -199,6 +251,15 @@ CLAIMS = (
         "(tpfc-active) replans per car-paper episode at ε = 0.05, against NMPC's solve at every one of "
         "its steps",
         replans_claim,
+    ),
+    Claim(
+        'T-PFC re-plans "eight times lesser" than NMPC for ε > 0.25, in a physics simulator (Fig. 1(b))',
+        "the paper counts T-PFC's re-plannings, and NMPC re-solves at every step: NMPC's mean NLP solves "
+        "per episode over T-PFC's (its replans, failed ones included) in PyBullet at ε = "
+        + ", ".join(f"{e:g}" for e in GRID if e > HIGH_NOISE)
+        + ": "
+        + _solves_ratios(),
+        fewer_replans_claim,
     ),
     Claim(
         "T-LQR is near identical to NMPC too (Sec. VI)",

@@ -8,8 +8,15 @@ reproduce --render` writes its (not yet measured) page and the Results index.
 
 from __future__ import annotations
 
-from tpfc.app.reproduce.benchmarks import link_latency, link_loss, realtime_factor, soak
+from tpfc.app.reproduce.benchmarks import (
+    link_latency,
+    link_loss,
+    realtime_factor,
+    replan_latency,
+    soak,
+)
 from tpfc.app.reproduce.paper import PAPER_SYSTEMS, fingerprint, monte_carlo, nominals, table1
+from tpfc.app.reproduce.physics import physics_paths, physics_sweep
 from tpfc.app.reproduce.records import Experiment
 
 
@@ -41,9 +48,13 @@ def _all() -> tuple[Experiment, ...]:
             note="100 episodes per ε and without nmpc-rti (first published with 200 and nmpc-rti, at "
             "the planner's default tolerance), to fit in about a quarter of an hour on 2 cores.",
         ),
+        physics_sweep("car", minutes=7.0),
+        physics_sweep("trailers", minutes=6.0),
+        physics_paths(minutes=2.0),
         realtime_factor(),
         link_latency(),
         link_loss(),
+        replan_latency(),
         soak(),
     )
 
