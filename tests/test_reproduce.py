@@ -283,3 +283,21 @@ def test_an_interrupt_leaves_the_published_files_as_they_were(tmp_path: Path, si
 def test_the_committed_results_pages_agree_with_their_data() -> None:
     problems = check(ROOT / "docs", EXPERIMENTS).problems
     assert problems == [], "\n".join(map(str, problems))
+
+
+def test_the_per_episode_order_verdict_follows_the_intervals() -> None:
+    from tpfc.app.reproduce.claims import episode_order_claim
+
+    def results(tpfc_ci: list[float], tlqr_ci: list[float]) -> dict[str, Any]:
+        slopes = {"tpfc-active": {"ci": tpfc_ci}, "tlqr": {"ci": tlqr_ci}, "ilqg": {"ci": [2.47, 2.82]}}
+        return {
+            f"fingerprint-{s}": {"result": {"episode_gap_slopes": slopes}}
+            for s in ("quadrotor", "trailers-paper", "car-paper")
+        }
+
+    assert episode_order_claim({}) is None  # not measured
+    assert (episode_order_claim(results([2.93, 3.32], [1.83, 2.11])) or "").startswith("**confirmed**")
+    overlap = episode_order_claim(results([2.93, 3.32], [1.83, 2.95]))  # T-LQR's reaches T-PFC's
+    assert overlap is not None and "of lower order on none" in overlap
+    low = episode_order_claim(results([2.1, 2.6], [1.0, 1.5]))  # T-PFC's interval below 3
+    assert low is not None and "O(ε³) on none" in low

@@ -104,6 +104,26 @@ def baselines_claim(results: Results) -> str | None:
     return f'**confirmed as "of lower order than T-PFC"** on {_named(lower) or "none"} of the three systems'
 
 
+def episode_order_claim(results: Results) -> str | None:
+    """Per episode, T-PFC's gap is of the theory's order (its interval reaches 3 or lies above) and
+    each baseline's of a lower one (its interval below T-PFC's)."""
+    key = "episode_gap_slopes"
+    tpfc, tlqr, ilqg = (_slopes(results, m, key) for m in ("tpfc-active", "tlqr", "ilqg"))
+    if tpfc is None or tlqr is None or ilqg is None:
+        return None
+    order = [s for s in SYSTEMS if tpfc[s][1] >= 3]
+    lower = [s for s in SYSTEMS if max(tlqr[s][1], ilqg[s][1]) < tpfc[s][0]]
+    if len(order) == len(lower) == len(SYSTEMS):
+        return (
+            "**confirmed** on all three systems: T-PFC's per-episode gap is O(ε³), T-LQR's and "
+            "iLQG's of lower order"
+        )
+    return (
+        f"T-PFC's per-episode gap O(ε³) on {_named(order) or 'none'}; T-LQR's and iLQG's of lower order "
+        f"on {_named(lower) or 'none'} of the three systems"
+    )
+
+
 def performance_claim(results: Results) -> str | None:
     ratio = value(results, "table1-car-paper", "methods.tpfc-active.median_ratio_ci")
     if ratio is None:
@@ -225,6 +245,16 @@ CLAIMS = (
         "T-LQR and iLQG/DDP remain O(ε²)",
         "T-LQR " + _per_system("tlqr", "slopes") + "; iLQG " + _per_system("ilqg", "slopes"),
         baselines_claim,
+    ),
+    Claim(
+        "… episode by episode: T-PFC's error is O(ε³), a law with first-order-wrong gains O(ε²) (Sec. III)",
+        "median over paired episodes of |J − J_NMPC| (no replanning): T-PFC "
+        + _per_system("tpfc-active", "episode_gap_slopes")
+        + "; T-LQR "
+        + _per_system("tlqr", "episode_gap_slopes")
+        + "; iLQG "
+        + _per_system("ilqg", "episode_gap_slopes"),
+        episode_order_claim,
     ),
     Claim(
         "near identical performance to NMPC up to moderate noise",
