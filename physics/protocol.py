@@ -1,18 +1,15 @@
 """What the physics plant needs of a vehicle: the protocol every PyBullet vehicle class follows.
 
 A vehicle lives for one episode: the plant rebuilds the world at every reset and constructs the
-vehicle with `VehicleSpec.vehicle` (the class the application chose for the scenario's kind).
+vehicle with `VehicleSpec.vehicle`, a `spec.VehicleFactory` (the class the application chose
+for the scenario's kind).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from tpfc.physics.spec import VehicleSpec
 
 
 class PhysicsVehicle(Protocol):
@@ -28,7 +25,3 @@ class PhysicsVehicle(Protocol):
     def state(self) -> np.ndarray:
         """The vehicle's state in the planning model's coordinates."""
         ...
-
-
-# a vehicle class: (PyBullet client, spec) → the vehicle in that world
-VehicleFactory = Callable[[int, "VehicleSpec"], PhysicsVehicle]

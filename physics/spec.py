@@ -5,12 +5,13 @@ The app builds these from a scenario; `physics/` never sees the planner's object
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from tpfc.physics.protocol import VehicleFactory
+from tpfc.physics.protocol import PhysicsVehicle
 
 DEFAULT_FRICTION = 0.9  # the paper's contact friction μ
 # 120 Hz (PyBullet's default is 240): rolling at ≤ 0.7 m/s moves a wheel 6 mm a substep; the
@@ -39,6 +40,10 @@ class VehicleSpec:
     def noise_scale(self) -> np.ndarray:
         """σ of the paper's actuator noise ε·σ: each control's saturation magnitude ‖u_s‖∞."""
         return np.maximum(np.abs(self.u_lower), np.abs(self.u_upper))
+
+
+# a vehicle class: (PyBullet client, spec) → the vehicle in that world
+VehicleFactory = Callable[[int, VehicleSpec], PhysicsVehicle]
 
 
 @dataclass(frozen=True, kw_only=True)

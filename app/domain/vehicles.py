@@ -20,7 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 if TYPE_CHECKING:
     from tpfc.controllers.models import Builder
-    from tpfc.physics.protocol import VehicleFactory
+    from tpfc.physics.spec import VehicleFactory
 
 
 MAV_ROVER, MAV_QUADROTOR = mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_QUADROTOR
