@@ -6,10 +6,10 @@ replan is solved from the measured state at its trigger step and its nominal dri
 That is asserted on every machine. `tests/data/replans_synchronous.npz` holds closed-loop
 trajectories recorded with the code before take-overs existed (commit 88adff4; `python -m
 tests.test_async_replans` records them again); they come out bit for bit on a machine whose
-floating point rounds as the recording one did — which the first step, before any replan, tells.
-Elsewhere (another CPU's vector kernels in the linear algebra) the nominal differs in its last bits,
-a replan's solve can amplify that to 1e-5 and a replan pushed into a barrier to a different path,
-so no recorded trajectory is a reference there.
+floating point rounds as the recording one did — which the steps before each episode's first
+replan tell. Elsewhere (another CPU's vector kernels in the linear algebra, libm's variants) the
+nominal differs in its last bits, a replan's solve can amplify that to 1e-5 and a replan pushed
+into a barrier to a different path, so no recorded trajectory is a reference there.
 """
 
 from __future__ import annotations
@@ -78,8 +78,15 @@ def assert_synchronous(name: str) -> None:
             assert np.array_equal(first.x, batch.x[e, t0]), f"{method}: episode {e} planned from elsewhere"
             differ = np.flatnonzero(np.any(batch.u[e] != plain.u[e], axis=1))
             assert differ[0] == t0, f"{method}: episode {e} replanned at {t0} but changed step {differ[0]}"
-        if not np.array_equal(batch.x[:, :2], reference[f"{name}/{method}/x"][:, :2]):
-            continue  # this machine rounds otherwise than the recording one (see the module docstring)
+        recorded = reference[f"{name}/{method}/x"]
+        first_replan = {
+            e: min((r.t0 for r in records if r.episode == e), default=len(recorded[e]))
+            for e in range(len(recorded))
+        }
+        if any(
+            not np.array_equal(batch.x[e, : t + 1], recorded[e, : t + 1]) for e, t in first_replan.items()
+        ):
+            continue  # the steps before any replan differ: this machine rounds otherwise (module docstring)
         for part, got in (("x", batch.x), ("u", batch.u)):
             want = reference[f"{name}/{method}/{part}"]
             assert np.array_equal(got, want, equal_nan=True), (
