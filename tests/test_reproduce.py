@@ -301,3 +301,21 @@ def test_the_per_episode_order_verdict_follows_the_intervals() -> None:
     assert overlap is not None and "of lower order on none" in overlap
     low = episode_order_claim(results([2.1, 2.6], [1.0, 1.5]))  # T-PFC's interval below 3
     assert low is not None and "O(ε³) on none" in low
+
+
+def test_the_baselines_verdict_names_the_interval_that_reaches_t_pfcs() -> None:
+    from tpfc.app.reproduce.claims import baselines_claim
+
+    def results(ilqg_quadrotor: list[float]) -> dict[str, Any]:
+        def slopes(s: str) -> dict[str, Any]:
+            ilqg = ilqg_quadrotor if s == "quadrotor" else [1.9, 2.1]
+            return {"tpfc-active": {"ci": [4.05, 4.56]}, "tlqr": {"ci": [2.4, 2.7]}, "ilqg": {"ci": ilqg}}
+
+        systems = ("quadrotor", "trailers-paper", "car-paper")
+        return {f"fingerprint-{s}": {"result": {"slopes": slopes(s)}} for s in systems}
+
+    assert baselines_claim({}) is None
+    assert "on all three systems" in (baselines_claim(results([2.81, 3.9])) or "")
+    overlap = baselines_claim(results([2.81, 4.12]))
+    assert overlap is not None and "on trailers-paper, car-paper (ε ≤ 0.004);" in overlap
+    assert "on the quadrotor iLQG's interval reaches T-PFC's" in overlap and "T-LQR" not in overlap

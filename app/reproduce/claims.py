@@ -101,7 +101,14 @@ def baselines_claim(results: Results) -> str | None:
             '**confirmed as "of lower order than T-PFC"** on all three systems; the fitted slopes mix '
             "ε² with the ε⁴ every linear law shares"
         )
-    return f'**confirmed as "of lower order than T-PFC"** on {_named(lower) or "none"} of the three systems'
+
+    def reaching(s: str) -> str:
+        names = [f"{name}'s" for name, ci in (("T-LQR", tlqr), ("iLQG", ilqg)) if ci[s][1] >= tpfc[s][0]]
+        verb = "intervals reach" if len(names) > 1 else "interval reaches"
+        return f"on {SYSTEMS[s]} {' and '.join(names)} {verb} T-PFC's"
+
+    others = "; ".join(reaching(s) for s in SYSTEMS if s not in lower)
+    return f'**confirmed as "of lower order than T-PFC"** on {_named(lower) or "none"}; {others}'
 
 
 def episode_order_claim(results: Results) -> str | None:
