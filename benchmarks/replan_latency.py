@@ -13,7 +13,11 @@ Run: python benchmarks/replan_latency.py [--json FILE] [--runs 20] [--skip-link]
 2. `candidates`: cheaper ways to replan, on car-paper's replans of tpfc-active: the warm Ipopt
    solve (the default), uncapped, the cold backend from the first-order start, and 1, 2 or 4 SQP
    steps of nmpc-rti's machinery (HPIPM) from it; mean time, mean and largest cost gap, and the
-   share of replans within 1e-3 of the re-solve.
+   share of replans within 1e-3 of the re-solve. `moved`: the default's replans split by how far
+   the re-solved path leaves the warm start's (the largest distance of their first model points,
+   the one the goal tolerance is measured on): beyond the scenario's goal tolerance the optimum is
+   another manoeuvre than the one the warm start holds (backing out of a barrier, passing an
+   obstacle on its other side); their count, mean time, in NMPC steps, and share of the time.
 3. `feedback_step`: a feedback step of the policy on the main thread (median, p99, max) alone and
    while a worker thread solves replans back to back (`app.runtime.replan_worker`).
 4. `link`: `tpfc run car --eps 0.3 --gcs none` per seed, in lockstep and in real time, with the
@@ -100,12 +104,40 @@ def tail_cost(pb: Problem, plan: Plan, t0: int) -> float:
     return float(pb.stage_costs(plan.x[: pb.N], plan.u)[t0:].sum() + pb.terminal_costs(plan.x[pb.N :])[0])
 
 
-def candidates(runs: int) -> dict[str, dict[str, float]]:
+def path_distance(pb: Problem, a: Plan, b: Plan, t0: int) -> float:
+    """The largest distance between two plans' first model points from t0 on."""
+    point = next(iter(pb.model.points.values())).map(pb.N + 1 - t0)
+    return float(np.max(np.linalg.norm(np.asarray(point(a.x[t0:].T) - point(b.x[t0:].T)), axis=0)))
+
+
+def split_by_move(
+    pb: Problem, starts: list[Start], resolved: list[Plan], times: list[float], step_s: float
+) -> dict[str, dict[str, float]]:
+    """The replans' times split by whether the re-solve leaves the warm start by more than the
+    goal tolerance (module docstring, `moved`)."""
+    moved = np.array(
+        [path_distance(pb, p, s[2], s[1]) > pb.goal_tolerance for s, p in zip(starts, resolved, strict=True)]
+    )
+    t = np.array(times)
+    out = {}
+    for label, part in (("another manoeuvre", moved), ("the warm start's manoeuvre", ~moved)):
+        mean_s = float(t[part].mean()) if part.any() else None
+        out[label] = {
+            "replans": int(part.sum()),
+            "mean_s": mean_s,
+            "in_nmpc_steps": mean_s / step_s if mean_s is not None else None,
+            "time_share": float(t[part].sum() / t.sum()) if t.size else None,
+        }
+    return out
+
+
+def candidates(runs: int, step_s: float) -> dict[str, dict[str, dict[str, float]]]:
     policy, starts = recorded_starts("car-paper", "tpfc-active", runs, SYSTEMS["car-paper"])
     pb, planner = policy.problem, policy.planner
     del planner.solve  # the recorder's wrapper: its own solves are not replans
     tight = tight_planner(policy)
-    best = [tight.solve(x, t0=t0, guess=(warm.x, warm.u)).cost for x, t0, warm in starts]
+    resolved = [tight.solve(x, t0=t0, guess=(warm.x, warm.u)) for x, t0, warm in starts]
+    best = [plan.cost for plan in resolved]
     uncapped = Planner(pb, planner.solver, warm_max_iter=planner.max_iter)
     uncapped.build()
     sqp = SQPStep(planner.transcription)
@@ -125,7 +157,7 @@ def candidates(runs: int) -> dict[str, dict[str, float]]:
         "cold from the first-order start": lambda s: planner.solve(s[0], t0=s[1], guess=(s[2].x, s[2].u)),
         **{f"{k} SQP step{'s' if k > 1 else ''} (HPIPM)": steps(k) for k in (1, 2, 4)},
     }
-    out = {}
+    out, default_times = {}, []
     for way, solve in ways.items():
         times, gaps = [], []
         for start, cost in zip(starts, best, strict=True):
@@ -139,6 +171,8 @@ def candidates(runs: int) -> dict[str, dict[str, float]]:
             times.append(time.perf_counter() - began)
             gaps.append(abs(tail_cost(pb, plan, start[1]) - cost) / abs(cost))
         g = np.array(gaps)
+        if way == "warm (default)":
+            default_times = times
         out[way] = {
             "replans": len(starts),
             "mean_s": float(np.mean(times)),
@@ -146,7 +180,7 @@ def candidates(runs: int) -> dict[str, dict[str, float]]:
             "gap_max": float(np.max(g)),
             "within_1e-3": float(np.mean(g <= 1e-3)),
         }
-    return out
+    return {"ways": out, "moved": split_by_move(pb, starts, resolved, default_times, step_s)}
 
 
 def feedback_step(seconds: float = 2.0) -> dict[str, dict[str, float]]:
@@ -252,9 +286,12 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     result: dict[str, object] = {"date": datetime.date.today().isoformat(), "runs": args.runs}
-    result["replan_cost"] = {name: replan_cost(name, eps, args.runs) for name, eps in SYSTEMS.items()}
-    result["candidates"] = ways = candidates(args.runs)
-    for way, row in ways.items():
+    result["replan_cost"] = costs = {name: replan_cost(name, eps, args.runs) for name, eps in SYSTEMS.items()}
+    step_s = costs["car-paper"]["nmpc_step_s"]
+    assert isinstance(step_s, float)
+    found = candidates(args.runs, step_s)
+    result["candidates"], result["moved"] = found["ways"], found["moved"]
+    for way, row in {**found["ways"], **found["moved"]}.items():
         print(f"candidate {way}: {row}", flush=True)
     result["feedback_step"] = feedback = feedback_step()
     print(f"feedback step: {feedback}", flush=True)

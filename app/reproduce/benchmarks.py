@@ -152,7 +152,8 @@ def replan_latency() -> Experiment:
         summary="What a replan costs against an NMPC step (NMPC's online time per step on episode 0) on "
         "the three paper systems, from the replans of 20 model-plant episodes per method (seed 0, ε where "
         "replans happen), with their mean relative cost gap to a cold re-solve at tolerance 1e-10 from "
-        "the same state; cheaper ways to replan car-paper's replans; a feedback step on the main thread "
+        "the same state; cheaper ways to replan car-paper's replans, and their time split by how far the "
+        "optimum moved; a feedback step on the main thread "
         "alone and beside a worker thread solving replans; and `tpfc run car --eps 0.3 --gcs none`, "
         "seeds 0 and 1, in lockstep and real time, with the scenario's replans and without: the "
         "vehicle's state → control latency over every step, late replans (real time: taken over after "
@@ -186,6 +187,18 @@ def replan_latency() -> Experiment:
                     Column("within 1e-3", "within_1e-3", ".2f"),
                 ),
                 caption="Other ways to solve the same replans, against the cold 1e-10 re-solve.",
+            ),
+            Table(
+                "moved.*",
+                (
+                    label("car-paper's replans of tpfc-active whose optimum is"),
+                    Column("replans", "replans", "d"),
+                    Column("mean ms", "mean_s", ms),
+                    Column("in NMPC steps", "in_nmpc_steps", ".2f"),
+                    Column("share of the time", "time_share", ".2f"),
+                ),
+                caption="The default replans split by how far the re-solved path leaves the warm "
+                "start's: another manoeuvre beyond the goal tolerance.",
             ),
             Table(
                 "feedback_step.*",
