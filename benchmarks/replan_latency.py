@@ -5,8 +5,9 @@ how long the companion's states wait for their controls with and without replans
 Run: python benchmarks/replan_latency.py [--json FILE] [--runs 20] [--skip-link] [--link-seeds 0,1]
 
 1. `replan_cost`: per paper system (car-paper at ε = 0.1, trailers-paper at 0.05, quadrotor at
-   0.2: where replans happen), NMPC's online time per step on episode 0 (`tpfc bench`'s
-   `online_per_step_s`) and, per replanning method, the replans of a Monte Carlo batch (seed 0):
+   0.2: where replans happen), NMPC's online time per step over its first NMPC_EPISODES episodes
+   (`tpfc bench`'s `online_per_step_s` is episode 0's; one episode's time moves with the
+   machine's load) and, per replanning method, the replans of a Monte Carlo batch (seed 0):
    their mean time with their gains (`replan_mean_s`), that in NMPC steps, their iterations, and
    the mean relative cost gap to a cold re-solve at tolerance 1e-10 from the same state and primal
    start (`replanning.cost_gaps`).
@@ -59,6 +60,7 @@ from tpfc.controllers.rti import SQPStep
 SYSTEMS = {"car-paper": 0.1, "trailers-paper": 0.05, "quadrotor": 0.2}
 METHODS = ("tpfc", "tpfc-active", "tlqr")
 TIGHT = 1e-10  # the re-solve a replan is compared with
+NMPC_EPISODES = 3  # NMPC's time per step is averaged over this many episodes
 
 
 def tight_planner(policy: Replanning) -> Planner:
@@ -71,7 +73,8 @@ def replan_cost(name: str, eps: float, runs: int) -> dict[str, object]:
     sc = load_scenario(name)
     pb, guess = sc.problem, scenario_guess(sc)
     nmpc = planned_policy(sc, "nmpc", guess)
-    step_s = run_episodes(pb, nmpc, ModelPlant(pb, eps, 0), [0]).online_s / pb.N
+    episodes = range(NMPC_EPISODES)
+    step_s = run_episodes(pb, nmpc, ModelPlant(pb, eps, 0), episodes).online_s / (pb.N * len(episodes))
     methods = {}
     for method in METHODS:
         policy = planned_policy(sc, method, guess)

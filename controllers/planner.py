@@ -122,6 +122,11 @@ class Planner:
         time includes a compilation."""
         _ = self._cold, self._warm
 
+    @property
+    def built(self) -> bool:
+        """Both solvers compiled (`build`, or a solve of each kind)."""
+        return "_cold" in vars(self) and "_warm" in vars(self)
+
     @cached_property
     def _cold(self) -> ca.Function:
         return self._build(warm=False)

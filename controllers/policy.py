@@ -47,7 +47,8 @@ class Policy(Protocol):
         ...
 
     def build(self) -> None:
-        """Compile what `plan` will need (solvers), so that timing `plan` measures the solve alone."""
+        """Compile every solver the policy uses (`plan`'s and the online solves'), so that timing
+        `plan` or an episode measures the solves alone."""
         ...
 
     def plan(self, x0: np.ndarray) -> None:

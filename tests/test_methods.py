@@ -62,6 +62,8 @@ def test_every_method_plans_runs_and_solves_online_what_its_record_says(name: st
     for replan in (True, False):
         policy = planned_policy(sc, name, guess, replan=replan)
         assert policy.name == name and policy.nominal.x.shape == (pb.N + 1, pb.model.nx)
+        if method.online_solves != "none":  # compiled before it plans: no online solve's time includes it
+            assert isinstance(policy, OwnPlanner) and policy.planner.built
         controls, fraction = drive(policy, sc)
         for U in controls:
             assert U.shape == (1, pb.model.nu) and np.isfinite(U).all()

@@ -173,7 +173,11 @@ def make_policy(scenario: Scenario, method: str, guess: Guess, *, replan: bool =
 
 def planned_policy(scenario: Scenario, method: str, guess: Guess, *, replan: bool = True) -> Policy:
     """A fresh policy for `method` on `scenario`, planned from the scenario's start state: its
-    nominal (and gains) computed, ready to `start` a batch."""
+    nominal (and gains) computed and every solver it uses compiled, ready to `start` a batch.
+    Compiling first keeps the compilation out of what is timed: the plan's time, and the online
+    solves' (the warm solver would otherwise be compiled inside an episode's first replan or NMPC
+    step, which a batch's replan mean and NMPC's time per step would then include)."""
     policy = make_policy(scenario, method, guess, replan=replan)
+    policy.build()
     policy.plan(scenario.problem.x0)
     return policy

@@ -149,7 +149,7 @@ def replan_latency() -> Experiment:
         title="Replans beside the loop",
         commands=(Command(("--json", "{json}"), script="benchmarks/replan_latency.py"),),
         minutes=10.0,
-        summary="What a replan costs against an NMPC step (NMPC's online time per step on episode 0) on "
+        summary="What a replan costs against an NMPC step (NMPC's online time per step over 3 episodes) on "
         "the three paper systems, from the replans of 20 model-plant episodes per method (seed 0, ε where "
         "replans happen), with their mean relative cost gap to a cold re-solve at tolerance 1e-10 from "
         "the same state; cheaper ways to replan car-paper's replans, and their time split by how far the "

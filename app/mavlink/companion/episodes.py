@@ -161,8 +161,7 @@ class Companion:
         key = (pb.cost.goal.tobytes(), pb.u_lower.tobytes(), pb.u_upper.tobytes(), sc.spec.replan.threshold)
         if key not in self.plans:
             try:
-                policy = planned_policy(sc, self.opts.method, scenario_guess(sc))
-                policy.build()  # what an episode solves online compiled now, not at its first replan
+                policy = planned_policy(sc, self.opts.method, scenario_guess(sc))  # solvers compiled
             except (PlanningError, GuessError) as err:
                 self.vehicle.say(f"planning failed: {err}", mavlink.MAV_SEVERITY_ERROR)
                 if self.opts.arm:  # unattended (`tpfc run`): nobody will change the goal
