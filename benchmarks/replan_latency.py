@@ -115,7 +115,7 @@ def path_distance(pb: Problem, a: Plan, b: Plan, t0: int) -> float:
 
 def split_by_move(
     pb: Problem, starts: list[Start], resolved: list[Plan], times: list[float], step_s: float
-) -> dict[str, dict[str, float]]:
+) -> dict[str, dict[str, float | None]]:
     """The replans' times split by whether the re-solve leaves the warm start by more than the
     goal tolerance (module docstring, `moved`)."""
     moved = np.array(
@@ -134,7 +134,7 @@ def split_by_move(
     return out
 
 
-def candidates(runs: int, step_s: float) -> dict[str, dict[str, dict[str, float]]]:
+def candidates(runs: int, step_s: float) -> dict[str, dict[str, dict[str, float | None]]]:
     policy, starts = recorded_starts("car-paper", "tpfc-active", runs, SYSTEMS["car-paper"])
     pb, planner = policy.problem, policy.planner
     del planner.solve  # the recorder's wrapper: its own solves are not replans
@@ -160,7 +160,8 @@ def candidates(runs: int, step_s: float) -> dict[str, dict[str, dict[str, float]
         "cold from the first-order start": lambda s: planner.solve(s[0], t0=s[1], guess=(s[2].x, s[2].u)),
         **{f"{k} SQP step{'s' if k > 1 else ''} (HPIPM)": steps(k) for k in (1, 2, 4)},
     }
-    out, default_times = {}, []
+    out: dict[str, dict[str, float | None]] = {}
+    default_times: list[float] = []
     for way, solve in ways.items():
         times, gaps = [], []
         for start, cost in zip(starts, best, strict=True):
