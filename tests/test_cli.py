@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from tests.helpers import tpfc
+from tpfc.app.experiments.episode_run import LinkStats
 
 
 def test_scenarios_lists_every_bundled_scenario() -> None:
@@ -131,9 +132,20 @@ def test_run_over_mavlink_on_physics_reaches_the_goal_without_collision(
     assert summary["reached_goal"] is True and summary["collisions"] == 0, summary
     assert isinstance(summary["replans"], int)
     assert "replans" in out.stdout and (tmp_path / "out" / "run.png").is_file()
+    assert ("dropped none;" in out.stdout) == (not any(summary["dropped"].values())), out.stdout
     assert np.shape(json.loads((tmp_path / "out" / "run.json").read_text())["x"])[1] == len(
         summary["final_state"]
     )
+
+
+def test_the_run_summary_says_what_the_link_dropped_in_words() -> None:
+    def stats(dropped: dict[str, dict[str, int]]) -> LinkStats:
+        return LinkStats(latency_median_s=1e-3, latency_p99_s=2e-3, dropped=dropped, lockstep=True)
+
+    assert stats({"gcs": {}, "companion": {}}).dropped_text == "none"
+    assert stats({}).dropped_text == "none"
+    busy = stats({"gcs": {"malformed": 1}, "companion": {"stale": 2, "duplicate": 1}})
+    assert busy.dropped_text == "companion: duplicate 1, stale 2; gcs: malformed 1"
 
 
 def test_bench_reports_every_methods_times_and_the_nmpc_ratio(tmp_path: Path) -> None:

@@ -73,7 +73,7 @@ def cmd_run(args: argparse.Namespace) -> None:
 
         print(
             f"link: state → control latency median {link.latency_median_s * 1e3:.2f} ms, "
-            f"p99 {link.latency_p99_s * 1e3:.2f} ms; dropped {link.dropped}; retries {link.retries}; "
+            f"p99 {link.latency_p99_s * 1e3:.2f} ms; dropped {link.dropped_text}; retries {link.retries}; "
             f"log {newest(args.out, 'vehicle', '.tlog')}"
         )
     summary = run.to_json()

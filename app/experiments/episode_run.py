@@ -33,6 +33,16 @@ class LinkStats:
     lockstep: bool
     retries: int = 0  # lockstep: states the vehicle re-sent because their control had not come
 
+    @property
+    def dropped_text(self) -> str:
+        """What the vehicle dropped, for a person: `none`, or `companion: stale 2; gcs: malformed 1`."""
+        links = [
+            f"{name}: " + ", ".join(f"{why} {n}" for why, n in sorted(reasons.items()))
+            for name, reasons in sorted(self.dropped.items())
+            if reasons
+        ]
+        return "; ".join(links) or "none"
+
 
 @dataclass(frozen=True, kw_only=True)
 class EpisodeRun:
