@@ -62,8 +62,10 @@ class ConvexBody:
         return cls(ConvexHull(points).equations)
 
     def contains(self, points: np.ndarray) -> np.ndarray:
+        """Which points lie inside; a non-finite point (a diverged episode's) is in none."""
         A, b = self.halfspaces[:, :-1], self.halfspaces[:, -1]
-        return np.all(points @ A.T + b <= 0.0, axis=-1)
+        with np.errstate(invalid="ignore", over="ignore"):  # NaN/inf rows compare False, quietly
+            return np.all(points @ A.T + b <= 0.0, axis=-1)
 
 
 def mvee(points: np.ndarray, tol: float = KHACHIYAN_TOL, max_iter: int = 100_000) -> Ellipsoid:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import warnings
 
 import numpy as np
 import pytest
@@ -67,6 +68,14 @@ def test_convex_body_contains_inside_points_only() -> None:
     body = ConvexBody.of_points(np.array([[0, 0], [2, 0], [2, 1], [0, 1.0]]))
     assert body.contains(np.array([[1.0, 0.5], [1.99, 0.99]])).all()
     assert not body.contains(np.array([[2.01, 0.5], [-0.1, 0.2]])).any()
+
+
+def test_a_diverged_point_is_in_no_body_and_raises_no_warning() -> None:
+    body = ConvexBody.of_points(np.array([[0, 0], [2, 0], [2, 1], [0, 1.0]]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        inside = body.contains(np.array([[1.0, 0.5], [np.nan, 0.5], [np.inf, 0.5], [1e308, 1e308]]))
+    np.testing.assert_array_equal(inside, [True, False, False, False])
 
 
 def test_too_few_points_is_a_clear_error() -> None:
