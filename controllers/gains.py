@@ -41,7 +41,7 @@ from tpfc.controllers.problem import Problem
 
 Variant = Literal["paper", "active-set"]
 VARIANTS: tuple[Variant, ...] = ("paper", "active-set")
-LENGTHS = 4  # the recursion is compiled for this many tail lengths, N/4 … N (each ~1.5 ms to build)
+LENGTHS = 4  # the recursion is compiled for this many tail lengths, N/4 … N (a few to keep the build short)
 ACTIVE_TOL = 1e-4  # a control within this fraction of its range from a bound may be active (an interior
 # point iterate stops ~1e-7 inside a strongly active bound, ~1e-3 or more outside an inactive one)
 

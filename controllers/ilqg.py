@@ -12,8 +12,8 @@ definite), so that on a linear-quadratic problem it is exactly the LQR gain.
 
 As a baseline (`ILQGPolicy`) iLQG starts from the NLP optimum that Ipopt reaches from the
 scenario's guess, not from the guess itself. From car-paper's guess iLQG creeps: the barriers'
-Hessians leave V_xx indefinite, λ stays high, and after 283 iterations it stops on its relative
-tolerance 0.54 % above Ipopt's optimum, at a point from which Ipopt reaches that optimum again
+Hessians leave V_xx indefinite, λ stays high, and after hundreds of iterations it stops on its
+relative tolerance short of Ipopt's optimum, at a point from which Ipopt reaches that optimum again
 (no local optimum: a raised cap would not help). Started at the optimum, iLQG confirms it (one
 iteration on every bundled scenario), so its closed loop differs from T-PFC's by the feedback
 alone — the comparison the paper's theory speaks of. Its planning time counts Ipopt's solve and

@@ -12,9 +12,9 @@ A warm re-solve stops at `warm_max_iter` iterations and is then solved again by 
 from the same primal start. A warm start sits on the bounds with a barrier of 1e-9: from a start
 near the optimum Newton converges in a few steps, but where the optimum has moved far (a
 trailer pushed round to another side of an obstacle) the iterates crawl along the bounds, and
-trailers-paper's T-LQR replans took 74–150 iterations where the cold backend's central path takes
-14–63 from the same point. car-paper's slowest warm replans converge in 19–23 iterations, so the
-cap, 25, leaves them alone (`python benchmarks/replan_fallback.py` measures both).
+the cold backend's central path gets there in fewer iterations from the same point. The cap sits
+above what the warm re-solves that keep their manoeuvre take, so it leaves those alone
+(`python benchmarks/replan_fallback.py` measures both).
 """
 
 from __future__ import annotations

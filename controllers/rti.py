@@ -126,7 +126,7 @@ class Window:
     def fresh_qp(self) -> Buffered:
         """The QP bound to this window's arrays, on a memory of its own: through one buffer HPIPM's
         memory carries each solve into the next, which under the iteration cap changes the step
-        (the plain call starts afresh every time). A new buffer costs about 0.1 ms."""
+        (the plain call starts afresh every time). A new buffer is cheap beside the solve."""
         return Buffered(self._qp, self._qp_inputs)
 
 
