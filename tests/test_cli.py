@@ -31,7 +31,18 @@ def test_plan_writes_the_design_json_and_a_plot(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     assert "Solve_Succeeded" in out.stdout and "cost" in out.stdout
     plan = json.loads((tmp_path / "p.json").read_text())
-    for key in ("scenario", "status", "cost", "solve_time_s", "iterations", "x", "u", "K", "G0"):
+    for key in (
+        "scenario",
+        "status",
+        "cost",
+        "solve_time_s",
+        "iterations",
+        "x",
+        "u",
+        "K",
+        "G0",
+        "non_finite_nulled",
+    ):
         assert key in plan
     assert plan["reaches_goal"] is True and plan["guess_time_s"] >= 0
     assert set(plan["indefinite_nodes"]) == {"paper", "active-set"}

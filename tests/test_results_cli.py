@@ -55,6 +55,21 @@ def test_mc_json_is_strict_with_intervals(tmp_path: Path) -> None:
     assert mc["replan"] is False and mc["replans_mean"] == 0 and mc["non_finite_nulled"] == 0
 
 
+def test_run_json_has_every_mc_key(tmp_path: Path) -> None:
+    mc_path, run_path, out = tmp_path / "mc.json", tmp_path / "r.json", tmp_path / "out"
+    assert command("mc car-paper --eps 0.1 --runs 1 --json", str(mc_path)).returncode == 0
+    ran = command(
+        "run car-paper --link none --plant model --eps 0.1 --out", str(out), "--json", str(run_path)
+    )
+    assert ran.returncode == 0, ran.stderr
+    mc = strict_load(mc_path.read_text())
+    assert isinstance(mc, dict)
+    for written in (run_path, out / "run.json"):
+        run = strict_load(written.read_text())
+        assert isinstance(run, dict) and set(mc) - set(run) == set(), written
+        assert run["replan"] is True and run["non_finite_nulled"] == 0 and run["runs"] == 1
+
+
 def test_bench_gives_nominal_costs_convergence_and_paired_ratios(tmp_path: Path) -> None:
     path = tmp_path / "b.json"
     out = command("bench quadrotor --methods tpfc-active,ilqg,nmpc --runs 2 --no-replan --json", str(path))

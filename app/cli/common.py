@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tpfc.app.plants import PLANTS
-from tpfc.app.runtime.jsonio import write_json
+from tpfc.app.runtime.jsonio import strict, write_json
 
 if TYPE_CHECKING:
     import numpy as np
@@ -20,8 +20,10 @@ GCS_DEFAULT = "udpout:127.0.0.1:14550"  # PX4 SITL's ground-station port
 
 
 def write_json_to(path: Path | None, payload: dict[str, object]) -> None:
+    """A command's JSON file (if asked for): the payload in strict JSON, and `non_finite_nulled`,
+    how many of its values were not finite and are written as null."""
     if path is not None:
-        write_json(path, payload, indent=1)
+        write_json(path, payload | {"non_finite_nulled": strict(payload)[1]}, indent=1)
 
 
 def scenario_of(args: argparse.Namespace) -> Scenario:
@@ -39,13 +41,6 @@ def warn_missed_goal(sc: Scenario, x: np.ndarray, guess: Guess | None = None) ->
     warning = missed_goal(sc.problem, x, guess)
     if warning is not None:
         print(f"tpfc: warning: {warning}", file=sys.stderr)
-
-
-def with_null_count(payload: dict[str, object]) -> dict[str, object]:
-    """The payload and how many of its values are not finite (written as null by the strict writer)."""
-    from tpfc.app.runtime.jsonio import strict
-
-    return payload | {"non_finite_nulled": strict(payload)[1]}
 
 
 def no_replan_option(s: argparse.ArgumentParser) -> None:

@@ -13,7 +13,6 @@ from tpfc.app.cli.common import (
     plant_option,
     scenario_of,
     solver_option,
-    with_null_count,
     write_json_to,
 )
 from tpfc.app.domain.methods import METHODS
@@ -64,7 +63,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     rep = report(store, sc.name, methods, replan=not args.no_replan, selection=selection)
     print_report(rep)
     sweep_args = {"seed": args.seed, "runs": args.runs, "eps_grid": grid}
-    write_json_to(args.json, with_null_count(rep.to_json() | sweep_args))
+    write_json_to(args.json, rep.to_json() | sweep_args)
     if args.plots:
         drawn = (None, replace(selection, runs=None)) if args.plot_stored else (labels, selection)
         for path in write_figures(store, sc, args.plots, methods=drawn[0], selection=drawn[1]):
@@ -85,7 +84,7 @@ def cmd_bench(args: argparse.Namespace) -> None:
         replan=not args.no_replan,
         plant=args.plant,
     )
-    write_json_to(args.json, with_null_count(result.to_json()))
+    write_json_to(args.json, result.to_json())
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

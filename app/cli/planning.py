@@ -12,7 +12,6 @@ from tpfc.app.cli.common import (
     scenario_of,
     solver_option,
     warn_missed_goal,
-    with_null_count,
     write_json_to,
 )
 from tpfc.app.domain.methods import METHODS
@@ -92,7 +91,7 @@ def cmd_mc(args: argparse.Namespace) -> None:
     )
     if (note := mc.summary.failure_note()) is not None:
         print(f"warning: {args.method}: {note}")
-    write_json_to(args.json, with_null_count(mc.to_json()))
+    write_json_to(args.json, mc.to_json())
     if args.plot:
         title = f"{sc.name}: {args.method}, ε = {args.eps}"
         plot_run(

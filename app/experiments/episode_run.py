@@ -65,6 +65,7 @@ class EpisodeRun:
         out: dict[str, object] = {
             "scenario": sc.name,
             "seed": self.seed,
+            "replan": True,  # as `mc` says it: a run has no --no-replan, its method replans by its rule
             "nominal_cost": self.nominal.cost,
             "nominal_reaches_goal": reaches_goal(sc.problem, self.nominal.x),
         }
